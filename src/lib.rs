@@ -1,0 +1,24 @@
+//! # Eclat
+//!
+//! A physically based global-illumination renderer that solves the rendering
+//! equation `L = Le + R L` two ways: Monte-Carlo path tracing (unbiased) and,
+//! later, radiosity (diffuse, view-independent).
+//!
+//! Data flows one way: [`scene::load`] parses a file into a plain
+//! [`scene::Scene`]; [`accel::Bvh`] and the integrators borrow it; the
+//! [`film::Film`] collects samples and [`image`] writes them out.
+#![forbid(unsafe_code)]
+
+pub mod accel;
+pub mod camera;
+pub mod film;
+pub mod geometry;
+pub mod image;
+pub mod integrator;
+pub mod light;
+pub mod material;
+pub mod math;
+pub mod render;
+pub mod sampler;
+pub mod scene;
+pub mod spectrum;

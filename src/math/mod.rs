@@ -1,0 +1,56 @@
+//! Vector maths (re-exported from `glam`), shading frames and sampling warps.
+
+pub mod sampling;
+
+pub use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+
+/// An orthonormal basis around a normal `n`: local `z` is `n`.
+///
+/// Shading is done in this frame so BSDFs see `cos θ = w.z`.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    /// Local x axis.
+    pub s: Vec3,
+    /// Local y axis.
+    pub t: Vec3,
+    /// Local z axis (the normal).
+    pub n: Vec3,
+}
+
+impl Frame {
+    /// Builds a frame around the unit vector `n` (Duff et al. 2017, branchless).
+    pub fn from_normal(n: Vec3) -> Frame {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { s, t, n }
+    }
+    /// World direction to local coordinates.
+    #[inline]
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+    }
+    /// Local direction to world coordinates.
+    #[inline]
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        self.s * v.x + self.t * v.y + self.n * v.z
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn frame_is_orthonormal() {
+        for n in [Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.3, -0.5, 0.8).normalize()] {
+            let f = Frame::from_normal(n);
+            assert!((f.s.length() - 1.0).abs() < 1e-5);
+            assert!((f.t.length() - 1.0).abs() < 1e-5);
+            assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(f.n).abs() < 1e-5);
+            let v = Vec3::new(0.2, 0.4, -0.7);
+            assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+        }
+    }
+}

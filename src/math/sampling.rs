@@ -1,0 +1,91 @@
+//! Sampling warps: maps from `[0,1)²` to directions and points, with their pdfs.
+
+use super::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, PI};
+
+/// Concentric map of the unit square to the unit disk (Shirley & Chiu 1997).
+pub fn concentric_disk(u: Vec2) -> Vec2 {
+    let o = 2.0 * u - Vec2::ONE;
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, (PI / 4.0) * (o.y / o.x))
+    } else {
+        (o.y, PI / 2.0 - (PI / 4.0) * (o.x / o.y))
+    };
+    r * Vec2::new(theta.cos(), theta.sin())
+}
+
+/// Cosine-weighted hemisphere direction around +z (Malley's method).
+pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
+    let d = concentric_disk(u);
+    let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+/// Pdf (per solid angle) of [`cosine_hemisphere`].
+#[inline]
+pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
+    cos_theta.max(0.0) * FRAC_1_PI
+}
+
+/// Uniform barycentrics `(b0, b1, b2)` on a triangle (Heitz 2019 low-distortion map).
+pub fn uniform_triangle(u: Vec2) -> [f32; 3] {
+    let (b0, b1);
+    if u.x < u.y {
+        b0 = u.x / 2.0;
+        b1 = u.y - b0;
+    } else {
+        b1 = u.y / 2.0;
+        b0 = u.x - b1;
+    }
+    [b0, b1, 1.0 - b0 - b1]
+}
+
+/// Uniform direction on the unit sphere.
+pub fn uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Power heuristic (β = 2) weight of strategy `f` against `g` (Veach 1997).
+#[inline]
+pub fn power_heuristic(pdf_f: f32, pdf_g: f32) -> f32 {
+    let f2 = pdf_f * pdf_f;
+    let g2 = pdf_g * pdf_g;
+    if f2.is_infinite() {
+        return 1.0;
+    }
+    if f2 + g2 == 0.0 {
+        0.0
+    } else {
+        f2 / (f2 + g2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn triangle_barycentrics_in_range() {
+        for i in 0..32 {
+            for j in 0..32 {
+                let b = uniform_triangle(Vec2::new(i as f32 / 32.0, j as f32 / 32.0));
+                assert!(b.iter().all(|&x| (-1e-6..=1.0 + 1e-6).contains(&x)));
+                assert!((b[0] + b[1] + b[2] - 1.0).abs() < 1e-5);
+            }
+        }
+    }
+    #[test]
+    fn cosine_hemisphere_is_unit_and_upper() {
+        for i in 0..16 {
+            for j in 0..16 {
+                let d = cosine_hemisphere(Vec2::new((i as f32 + 0.5) / 16.0, (j as f32 + 0.5) / 16.0));
+                assert!((d.length() - 1.0).abs() < 1e-4 && d.z >= 0.0);
+            }
+        }
+    }
+}

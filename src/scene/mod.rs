@@ -1,0 +1,4 @@
+//! Scene description and loaders.
+
+mod model;
+pub use model::*;
