@@ -1,1 +1,7 @@
-fn main() {}
+//! `eclat` command-line interface: a thin layer over the library.
+
+mod cli;
+
+fn main() {
+    std::process::exit(cli::run());
+}

@@ -1,6 +1,8 @@
 //! Geometric primitives: rays, bounding boxes, triangle meshes.
 
+pub mod intersect;
 mod mesh;
+pub use intersect::*;
 pub use mesh::TriangleMesh;
 
 use crate::math::Vec3;

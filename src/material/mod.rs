@@ -1,4 +1,11 @@
 //! Materials and their BSDFs.
+//!
+//! A [`Material`] is what the scene says; a [`Bsdf`] is what the integrator
+//! evaluates at a shading point, in the local shading frame (`z` = normal,
+//! both directions pointing away from the surface).
+
+mod bsdf;
+pub use bsdf::{Bsdf, BsdfSample};
 
 use crate::spectrum::Rgb;
 
@@ -17,4 +24,30 @@ pub enum Material {
         /// Reflectance per channel.
         reflectance: Rgb,
     },
+}
+
+impl Material {
+    /// The BSDF of this material (no textures yet, so position-independent).
+    #[inline]
+    pub fn bsdf(&self) -> Bsdf {
+        match *self {
+            Material::Diffuse { reflectance } => Bsdf::Diffuse { reflectance },
+            Material::Mirror { reflectance } => Bsdf::Mirror { reflectance },
+        }
+    }
+
+    /// Hemispherical albedo (used where a diffuse approximation is needed).
+    pub fn albedo(&self) -> Rgb {
+        match *self {
+            Material::Diffuse { reflectance } | Material::Mirror { reflectance } => reflectance,
+        }
+    }
+
+    /// pbrt type name, for reports.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Material::Diffuse { .. } => "diffuse",
+            Material::Mirror { .. } => "mirror",
+        }
+    }
 }

@@ -1,1 +1,135 @@
-//! TODO
+//! Deterministic sample streams keyed by (seed, pixel, sample index, dimension).
+//!
+//! Every random number the renderer uses comes from a [`SampleStream`]; it holds
+//! no state shared between pixels or threads, so a render split into tiles,
+//! sample ranges or threads produces the same numbers as one run.
+
+use crate::math::Vec2;
+use crate::scene::SamplerKind;
+
+/// Dimensions used by the camera (film position) before the first bounce.
+pub const CAMERA_DIMENSIONS: u32 = 2;
+/// Dimensions reserved per path vertex, so that a dimension means the same
+/// thing on every path (which keeps low-discrepancy strata aligned).
+pub const DIMENSIONS_PER_BOUNCE: u32 = 8;
+
+/// Longest Owen-scrambled Sobol sequence `sobol_burley` provides (2^16).
+const SOBOL_MAX_SAMPLES: u32 = 1 << 16;
+/// Dimensions `sobol_burley` provides per seed.
+const SOBOL_DIMENSIONS: u32 = 256;
+
+/// The random-number source of one camera sample.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleStream {
+    kind: SamplerKind,
+    key: u64,
+    sample_index: u32,
+    dimension: u32,
+}
+
+impl SampleStream {
+    /// Stream for sample `sample_index` of pixel `pixel` (a global pixel
+    /// index, independent of crop or tile).
+    pub fn new(kind: SamplerKind, seed: u64, pixel: u64, sample_index: u32) -> SampleStream {
+        let kind = if sample_index >= SOBOL_MAX_SAMPLES { SamplerKind::Independent } else { kind };
+        SampleStream { kind, key: mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15))), sample_index, dimension: 0 }
+    }
+
+    /// Jumps to dimension `d` (used to give each path vertex a fixed block).
+    #[inline]
+    pub fn set_dimension(&mut self, d: u32) {
+        self.dimension = d;
+    }
+
+    /// The current dimension.
+    pub fn dimension(&self) -> u32 {
+        self.dimension
+    }
+
+    /// Next value in `[0, 1)`.
+    #[inline]
+    pub fn next_1d(&mut self) -> f32 {
+        let d = self.dimension;
+        self.dimension += 1;
+        match self.kind {
+            SamplerKind::Sobol => {
+                // Beyond 256 dimensions, re-seed: a fresh, independent scramble.
+                let seed = (mix64(self.key ^ (d / SOBOL_DIMENSIONS) as u64) >> 32) as u32;
+                sobol_burley::sample(self.sample_index, d % SOBOL_DIMENSIONS, seed)
+            }
+            SamplerKind::Independent => {
+                let h = mix64(self.key ^ mix64(((self.sample_index as u64) << 32) | d as u64));
+                // 24 random bits → exactly representable f32 in [0, 1).
+                (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+            }
+        }
+    }
+
+    /// Next pair of values in `[0, 1)²`.
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        let x = self.next_1d();
+        let y = self.next_1d();
+        Vec2::new(x, y)
+    }
+}
+
+/// A 64-bit finaliser (SplitMix64 / Stafford variant 13): a bijective hash.
+#[inline]
+pub fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mean_and_var(kind: SamplerKind) -> (f64, f64) {
+        let n = 4096;
+        let mut s = 0.0;
+        let mut s2 = 0.0;
+        for i in 0..n {
+            let mut st = SampleStream::new(kind, 7, 123, i);
+            st.set_dimension(5);
+            let v = st.next_1d() as f64;
+            assert!((0.0..1.0).contains(&v));
+            s += v;
+            s2 += v * v;
+        }
+        let m = s / n as f64;
+        (m, s2 / n as f64 - m * m)
+    }
+
+    #[test]
+    fn streams_are_uniform() {
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            let (m, v) = mean_and_var(kind);
+            // Uniform: mean 1/2 (σ of the mean ≈ 0.0045 for independent), variance 1/12.
+            assert!((m - 0.5).abs() < 0.02, "{kind:?} mean {m}");
+            assert!((v - 1.0 / 12.0).abs() < 0.01, "{kind:?} var {v}");
+        }
+    }
+
+    #[test]
+    fn streams_are_deterministic_and_keyed() {
+        let a = SampleStream::new(SamplerKind::Sobol, 1, 2, 3).next_2d();
+        let b = SampleStream::new(SamplerKind::Sobol, 1, 2, 3).next_2d();
+        let c = SampleStream::new(SamplerKind::Sobol, 1, 3, 3).next_2d();
+        let d = SampleStream::new(SamplerKind::Sobol, 2, 2, 3).next_2d();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert_ne!(a, d);
+    }
+
+    #[test]
+    fn high_dimensions_and_indices_stay_in_range() {
+        let mut st = SampleStream::new(SamplerKind::Sobol, 0, 0, 70_000);
+        st.set_dimension(1000);
+        for _ in 0..100 {
+            let v = st.next_1d();
+            assert!((0.0..1.0).contains(&v));
+        }
+    }
+}

@@ -1,0 +1,24 @@
+//! End-to-end path-tracing throughput on the built-in Cornell box.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use eclat::integrator::World;
+use eclat::render::{render_world, NoProgress, RenderOptions};
+use std::time::Duration;
+
+fn bench_render(c: &mut Criterion) {
+    let mut scene = eclat::scene::builtin("cornell-box").expect("built-in").expect("loads");
+    scene.film.xresolution = 128;
+    scene.film.yresolution = 128;
+    scene.sampler.spp = 8;
+    scene.integrator.max_depth = 7;
+    let world = World::new(&scene);
+    let opts = RenderOptions::full(&scene);
+    let mut g = c.benchmark_group("render");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    g.throughput(Throughput::Elements(128 * 128 * 8));
+    g.bench_function("cornell_128px_8spp_maxdepth7 (samples)", |b| b.iter(|| render_world(&world, &opts, &NoProgress)));
+    g.finish();
+}
+
+criterion_group!(benches, bench_render);
+criterion_main!(benches);

@@ -1,0 +1,307 @@
+//! Binned-SAH BVH construction.
+//!
+//! Recursive top-down build over an array of primitive references that is
+//! partitioned in place. Each node bins the reference centroids into [`BINS`]
+//! buckets on all three axes and evaluates the SAH at every bucket boundary.
+//! Subtrees of at least [`PAR_SPLIT`] references are built with `rayon::join`
+//! (the right one into its own node vector, appended afterwards), and the
+//! binning of large nodes is a parallel reduction of exact min/max/count
+//! merges, so the tree is bit-identical for any number of threads.
+
+use rayon::prelude::*;
+
+use super::{Node, MAX_LEAF, STACK_SIZE};
+use crate::geometry::Aabb;
+use crate::math::Vec3;
+
+/// Buckets per axis.
+const BINS: usize = 32;
+/// SAH cost of visiting a node, relative to one triangle test.
+const C_TRAV: f32 = 1.0;
+/// SAH cost of one triangle test.
+const C_TRI: f32 = 1.0;
+/// Subtrees at least this large are built in parallel.
+const PAR_SPLIT: usize = 4096;
+/// Nodes at least this large are binned in parallel chunks of this size.
+const PAR_BIN: usize = 32 * 1024;
+/// Hard depth bound (root at depth 0), kept below the traversal stack size.
+pub(super) const MAX_DEPTH: usize = STACK_SIZE - 4;
+
+/// A primitive reference: bounds and the index into the compacted input.
+#[derive(Clone, Copy, Debug)]
+struct Ref {
+    min: Vec3,
+    max: Vec3,
+    id: u32,
+}
+
+impl Ref {
+    /// Box centre, computed without overflow for huge coordinates.
+    #[inline(always)]
+    fn centroid(&self) -> Vec3 {
+        0.5 * self.min + 0.5 * self.max
+    }
+}
+
+/// Bucket contents: bounds of the references and their number.
+#[derive(Clone, Copy, Debug)]
+struct Bin {
+    bounds: Aabb,
+    count: u32,
+}
+
+const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, count: 0 };
+
+type Bins = [[Bin; BINS]; 3];
+
+/// How a node is split.
+enum Split {
+    /// Make a leaf.
+    Leaf,
+    /// SAH split: references whose bucket on `axis` is `< bin` go left.
+    Sah { axis: usize, bin: usize },
+    /// Object median on `axis` (depth limit, or SAH found no split).
+    Median { axis: usize },
+}
+
+/// Centroid-to-bucket mapping of one node; shared by binning and partitioning
+/// so both agree exactly.
+#[derive(Clone, Copy)]
+struct Binner {
+    origin: Vec3,
+    scale: Vec3,
+}
+
+impl Binner {
+    fn new(cb: &Aabb) -> Binner {
+        let ext = cb.diagonal();
+        let s = |e: f32| if e > 0.0 && e.is_finite() { BINS as f32 / e } else { 0.0 };
+        Binner { origin: cb.min, scale: Vec3::new(s(ext.x), s(ext.y), s(ext.z)) }
+    }
+    #[inline(always)]
+    fn bin(&self, c: Vec3, axis: usize) -> usize {
+        // `as usize` saturates (negative and NaN give 0).
+        (((c[axis] - self.origin[axis]) * self.scale[axis]) as usize).min(BINS - 1)
+    }
+}
+
+/// Builds the tree. Returns the nodes, the input index of each leaf-ordered
+/// triangle and the exact bounds of the valid triangles.
+pub(super) fn build(triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, Aabb) {
+    let mut refs: Vec<Ref> = triangles
+        .par_iter()
+        .enumerate()
+        .filter(|(_, t)| t.iter().all(|v| v.is_finite()))
+        .map(|(i, t)| Ref { min: t[0].min(t[1]).min(t[2]), max: t[0].max(t[1]).max(t[2]), id: i as u32 })
+        .collect();
+    if refs.is_empty() {
+        return (Vec::new(), Vec::new(), Aabb::EMPTY);
+    }
+    // About 2n/3 nodes for typical SAH trees with small leaves.
+    let mut nodes = Vec::with_capacity(refs.len() * 3 / 4 + 1);
+    let bounds = build_rec(&mut refs, 0, 0, &mut nodes);
+    nodes.shrink_to_fit();
+    let prims = refs.iter().map(|r| r.id).collect();
+    (nodes, prims, bounds)
+}
+
+/// Pads a box outward by a few ulps so the slab test stays conservative.
+fn padded(b: &Aabb) -> ([f32; 3], [f32; 3]) {
+    const REL: f32 = 4.0 * f32::EPSILON;
+    let lo = |x: f32| (x - x.abs() * REL).next_down();
+    let hi = |x: f32| (x + x.abs() * REL).next_up();
+    ([lo(b.min.x), lo(b.min.y), lo(b.min.z)], [hi(b.max.x), hi(b.max.y), hi(b.max.z)])
+}
+
+fn leaf_node(b: &Aabb, first: usize, count: usize) -> Node {
+    let (min, max) = padded(b);
+    Node { min, offset: first as u32, max, meta: (count as u32) << 2 }
+}
+
+/// Builds the subtree over `refs` (which start at `first` in the global
+/// reference array), appending its nodes to `nodes` in depth-first order.
+/// Interior offsets are indices into `nodes`. Returns the subtree bounds.
+fn build_rec(refs: &mut [Ref], first: usize, depth: usize, nodes: &mut Vec<Node>) -> Aabb {
+    let n = refs.len();
+    let (bounds, cbounds) = node_bounds(refs);
+    let me = nodes.len();
+    nodes.push(leaf_node(&bounds, first, n));
+    let split = choose_split(refs, &bounds, &cbounds, depth);
+    let (axis, mid) = match split {
+        Split::Leaf => return bounds,
+        Split::Sah { axis, bin } => {
+            let binner = Binner::new(&cbounds);
+            (axis, partition(refs, |r| binner.bin(r.centroid(), axis) < bin))
+        }
+        Split::Median { axis } => {
+            let mid = n / 2;
+            refs.select_nth_unstable_by(mid, |a, b| {
+                a.centroid()[axis].total_cmp(&b.centroid()[axis]).then(a.id.cmp(&b.id))
+            });
+            (axis, mid)
+        }
+    };
+    let (left, right) = refs.split_at_mut(mid);
+    let second = if n >= PAR_SPLIT {
+        let mut right_nodes = Vec::with_capacity(right.len() * 3 / 4 + 1);
+        rayon::join(
+            || build_rec(left, first, depth + 1, nodes),
+            || build_rec(right, first + mid, depth + 1, &mut right_nodes),
+        );
+        let base = nodes.len();
+        nodes.extend(right_nodes.into_iter().map(|mut nd| {
+            if nd.count() == 0 {
+                nd.offset += base as u32;
+            }
+            nd
+        }));
+        base
+    } else {
+        build_rec(left, first, depth + 1, nodes);
+        let base = nodes.len();
+        build_rec(right, first + mid, depth + 1, nodes);
+        base
+    };
+    let (min, max) = padded(&bounds);
+    nodes[me] = Node { min, offset: second as u32, max, meta: axis as u32 };
+    bounds
+}
+
+/// Bounds of the references and of their centroids.
+fn node_bounds(refs: &[Ref]) -> (Aabb, Aabb) {
+    let seq = |rs: &[Ref]| {
+        let (mut b, mut c) = (Aabb::EMPTY, Aabb::EMPTY);
+        for r in rs {
+            b.min = b.min.min(r.min);
+            b.max = b.max.max(r.max);
+            c.grow(r.centroid());
+        }
+        (b, c)
+    };
+    if refs.len() >= PAR_BIN {
+        refs.par_chunks(PAR_BIN)
+            .map(seq)
+            .reduce(|| (Aabb::EMPTY, Aabb::EMPTY), |(b0, c0), (b1, c1)| (b0.union(&b1), c0.union(&c1)))
+    } else {
+        seq(refs)
+    }
+}
+
+/// Bins the references on all three axes.
+fn bin_refs(refs: &[Ref], binner: &Binner) -> Bins {
+    let seq = |rs: &[Ref]| {
+        let mut bins = [[EMPTY_BIN; BINS]; 3];
+        for r in rs {
+            let c = r.centroid();
+            for (axis, axis_bins) in bins.iter_mut().enumerate() {
+                let b = &mut axis_bins[binner.bin(c, axis)];
+                b.bounds.min = b.bounds.min.min(r.min);
+                b.bounds.max = b.bounds.max.max(r.max);
+                b.count += 1;
+            }
+        }
+        bins
+    };
+    if refs.len() >= PAR_BIN {
+        refs.par_chunks(PAR_BIN).map(seq).reduce(
+            || [[EMPTY_BIN; BINS]; 3],
+            |mut a, b| {
+                for (aa, ba) in a.iter_mut().zip(b.iter()) {
+                    for (x, y) in aa.iter_mut().zip(ba.iter()) {
+                        x.bounds = x.bounds.union(&y.bounds);
+                        x.count += y.count;
+                    }
+                }
+                a
+            },
+        )
+    } else {
+        seq(refs)
+    }
+}
+
+/// `ceil(log2(n))`, the depth a median split needs to reach single references.
+fn ceil_log2(n: usize) -> usize {
+    (usize::BITS - n.saturating_sub(1).leading_zeros()) as usize
+}
+
+/// Chooses how to split a node of `refs`, or to make it a leaf.
+fn choose_split(refs: &[Ref], bounds: &Aabb, cbounds: &Aabb, depth: usize) -> Split {
+    let n = refs.len();
+    if n <= 1 {
+        return Split::Leaf;
+    }
+    let cext = cbounds.diagonal();
+    let largest = if cext.x >= cext.y && cext.x >= cext.z {
+        0
+    } else if cext.y >= cext.z {
+        1
+    } else {
+        2
+    };
+    // Near the depth bound, median splits (halving) keep the tree shallow.
+    if depth + ceil_log2(n) + 1 >= MAX_DEPTH {
+        return if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
+    }
+    let binner = Binner::new(cbounds);
+    if binner.scale == Vec3::ZERO {
+        // All centroids coincide (or the extent is not finite).
+        return if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
+    }
+    let bins = bin_refs(refs, &binner);
+    let mut best: Option<(f32, usize, usize)> = None;
+    for (axis, axis_bins) in bins.iter().enumerate() {
+        if binner.scale[axis] == 0.0 {
+            continue;
+        }
+        // Right-to-left sweep: cost contribution of the upper side at each boundary.
+        let mut right_cost = [0.0f32; BINS];
+        let (mut rb, mut rn) = (Aabb::EMPTY, 0u32);
+        for i in (1..BINS).rev() {
+            rb = rb.union(&axis_bins[i].bounds);
+            rn += axis_bins[i].count;
+            right_cost[i] = rb.surface_area() * rn as f32;
+        }
+        let (mut lb, mut ln) = (Aabb::EMPTY, 0u32);
+        for i in 1..BINS {
+            lb = lb.union(&axis_bins[i - 1].bounds);
+            ln += axis_bins[i - 1].count;
+            if ln == 0 || ln as usize == n {
+                continue;
+            }
+            let cost = lb.surface_area() * ln as f32 + right_cost[i];
+            if best.is_none_or(|(c, ..)| cost < c) {
+                best = Some((cost, axis, i));
+            }
+        }
+    }
+    let area = bounds.surface_area();
+    match best {
+        Some((cost, axis, bin)) => {
+            let split_cost = C_TRAV * area + C_TRI * cost;
+            let leaf_cost = C_TRI * n as f32 * area;
+            if n <= MAX_LEAF && leaf_cost <= split_cost {
+                Split::Leaf
+            } else {
+                Split::Sah { axis, bin }
+            }
+        }
+        None if n <= MAX_LEAF => Split::Leaf,
+        None => Split::Median { axis: largest },
+    }
+}
+
+/// In-place partition; returns the number of elements satisfying `pred`
+/// (moved to the front). Deterministic.
+fn partition(refs: &mut [Ref], pred: impl Fn(&Ref) -> bool) -> usize {
+    let (mut i, mut j) = (0, refs.len());
+    while i < j {
+        if pred(&refs[i]) {
+            i += 1;
+        } else {
+            j -= 1;
+            refs.swap(i, j);
+        }
+    }
+    i
+}

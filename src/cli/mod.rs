@@ -1,0 +1,72 @@
+//! Subcommands and exit-code policy: 0 ok, 1 runtime failure, 2 bad input/usage.
+
+mod compare;
+mod convert;
+mod merge;
+mod progress;
+mod render;
+
+use clap::{Parser, Subcommand};
+
+/// Eclat: physically based global illumination (path tracing; radiosity to come).
+#[derive(Parser, Debug)]
+#[command(name = "eclat", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a pbrt-v4 scene (or a built-in one) with a Monte-Carlo integrator.
+    Render(render::RenderArgs),
+    /// Combine partial films (crop tiles, sample ranges) into one image.
+    Merge(merge::MergeArgs),
+    /// Convert an image between formats (tone-maps linear EXR/PFM to PNG).
+    Convert(convert::ConvertArgs),
+    /// Compare an image with a reference: per-channel means and relative MSE.
+    Compare(compare::CompareArgs),
+}
+
+/// A failure with the exit code it maps to.
+pub struct Failure {
+    /// 1 = runtime failure, 2 = bad input.
+    pub code: i32,
+    /// One-line message.
+    pub message: String,
+}
+
+impl Failure {
+    /// Bad input or usage (exit 2).
+    pub fn input(message: impl Into<String>) -> Failure {
+        Failure { code: 2, message: message.into() }
+    }
+    /// Runtime failure (exit 1).
+    pub fn runtime(message: impl Into<String>) -> Failure {
+        Failure { code: 1, message: message.into() }
+    }
+}
+
+/// Parses the command line, runs the subcommand, returns the exit code.
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let result = match cli.command {
+        Command::Render(a) => render::run(a),
+        Command::Merge(a) => merge::run(a),
+        Command::Convert(a) => convert::run(a),
+        Command::Compare(a) => compare::run(a),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            f.code
+        }
+    }
+}

@@ -1,0 +1,411 @@
+//! Ray–triangle intersection and robust secondary-ray spawning.
+//!
+//! [`intersect_triangle`] is the watertight test of Woop, Benthin & Wald,
+//! "Watertight Ray/Triangle Intersection" (JCGT 2013), in the formulation of
+//! pbrt-v4: the triangle is translated to the ray origin, permuted so that the
+//! dominant ray axis becomes `z`, sheared so the ray becomes `+z`, and the hit
+//! is decided by the signs of three 2D edge functions. The edge functions are
+//! evaluated in `f64`, where the products of `f32` inputs are exact, so their
+//! signs are exact and an edge shared by two triangles gives bit-identical
+//! (negated) values for both: rays through shared edges and vertices never
+//! slip through a closed mesh.
+//!
+//! [`offset_ray_origin`] and [`spawn_ray_to`] move ray origins off the
+//! surface they start on, so secondary rays do not re-hit it ("acne").
+
+use super::Ray;
+use crate::math::Vec3;
+
+/// `gamma(n) = n u / (1 - n u)` with `u` the unit round-off of `f32`
+/// (Higham's error-bound constant, as in pbrt).
+const fn gamma(n: u32) -> f64 {
+    let u = f32::EPSILON as f64 * 0.5;
+    n as f64 * u / (1.0 - n as f64 * u)
+}
+
+/// Relative part of the self-intersection offset: about 32 ulps of the
+/// largest coordinate magnitude of the point.
+const OFFSET_REL: f32 = 1.0 / (1u32 << 18) as f32;
+/// Absolute part of the self-intersection offset (matters near the origin;
+/// the same constant as Wächter & Binder's `float_scale`).
+const OFFSET_ABS: f32 = 1.0 / (1u32 << 16) as f32;
+
+/// A ray prepared for repeated watertight triangle tests: origin, dominant
+/// axis and shear constants are computed once per ray.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct WatertightRay {
+    /// Ray origin (vertices are translated by it).
+    o: Vec3,
+    /// Index of the largest `|d|` component; it becomes the local `z`.
+    pub(crate) kz: usize,
+    /// Shear `-d.x / d.z` in the permuted frame.
+    sx: f32,
+    /// Shear `-d.y / d.z` in the permuted frame.
+    sy: f32,
+    /// Scale `1 / d.z` in the permuted frame.
+    sz: f32,
+    /// `|d.x|` in the permuted frame (scales the shear's rounding error).
+    adx: f32,
+    /// `|d.y|` in the permuted frame.
+    ady: f32,
+}
+
+/// Cyclic permutation moving component `K` to `z` (`kx = K+1`, `ky = K+2`).
+/// Being a rotation it preserves orientation; `K` is a compile-time constant
+/// so the hot loop has no per-vertex branching.
+#[inline(always)]
+fn permute<const K: usize>(v: Vec3) -> Vec3 {
+    match K {
+        0 => Vec3::new(v.y, v.z, v.x),
+        1 => Vec3::new(v.z, v.x, v.y),
+        _ => v,
+    }
+}
+
+impl WatertightRay {
+    /// Precomputes the permutation and shear for `ray`.
+    #[inline]
+    pub(crate) fn new(ray: &Ray) -> WatertightRay {
+        let a = ray.d.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z {
+                0
+            } else {
+                2
+            }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let d = match kz {
+            0 => permute::<0>(ray.d),
+            1 => permute::<1>(ray.d),
+            _ => permute::<2>(ray.d),
+        };
+        let sz = 1.0 / d.z;
+        WatertightRay { o: ray.o, kz, sx: -d.x * sz, sy: -d.y * sz, sz, adx: d.x.abs(), ady: d.y.abs() }
+    }
+
+    /// Watertight test against one triangle, with `K == self.kz`.
+    ///
+    /// Returns `(t, b1, b2)` for `t` in `(0, t_max)`; `t` is conservatively
+    /// positive (a rounding-error bound), so hits at the origin are rejected.
+    #[inline(always)]
+    pub(crate) fn hit<const K: usize>(&self, t_max: f32, v0: Vec3, v1: Vec3, v2: Vec3) -> Option<(f32, f32, f32)> {
+        debug_assert_eq!(K, self.kz);
+        // Translate, permute, shear (x, y only; z is scaled later, on hits).
+        let p0 = permute::<K>(v0 - self.o);
+        let p1 = permute::<K>(v1 - self.o);
+        let p2 = permute::<K>(v2 - self.o);
+        let (x0, y0) = (p0.x + self.sx * p0.z, p0.y + self.sy * p0.z);
+        let (x1, y1) = (p1.x + self.sx * p1.z, p1.y + self.sy * p1.z);
+        let (x2, y2) = (p2.x + self.sx * p2.z, p2.y + self.sy * p2.z);
+        // Edge functions: f32 products are exact in f64, so signs are exact.
+        let (dx0, dy0, dx1, dy1, dx2, dy2) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64, x2 as f64, y2 as f64);
+        let e0 = dx1 * dy2 - dy1 * dx2;
+        let e1 = dx2 * dy0 - dy2 * dx0;
+        let e2 = dx0 * dy1 - dy0 * dx1;
+        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+            return None;
+        }
+        let det = e0 + e1 + e2;
+        if det == 0.0 {
+            return None;
+        }
+        let (z0, z1, z2) = (p0.z * self.sz, p1.z * self.sz, p2.z * self.sz);
+        let t_scaled = e0 * z0 as f64 + e1 * z1 as f64 + e2 * z2 as f64;
+        let inv_det = 1.0 / det;
+        let t = (t_scaled * inv_det) as f32;
+        // Also rejects NaN (degenerate rays, non-finite vertices).
+        if !(t < t_max && t > 0.0) {
+            return None;
+        }
+        // Conservative `t > 0`. The computed `t` is a convex combination of
+        // the z_i, so a triangle whose z_i all exceed their rounding error
+        // lies in front of the origin and any hit has `t > 0`. Otherwise the
+        // triangle straddles the origin (the self-intersection case): bound
+        // the error of `t` from the rounding of z_i and of the edge functions
+        // (whose errors only act through the spread of the z_i) and require
+        // `t` to exceed it. Unlike pbrt-v4's bound this does not grow with
+        // (distance / triangle size), which would drop small, distant hits.
+        let max_z = z0.abs().max(z1.abs()).max(z2.abs()) as f64;
+        let min_z = z0.min(z1).min(z2) as f64;
+        let delta_z = gamma(3) * max_z;
+        if min_z <= delta_z {
+            let max_x = x0.abs().max(x1.abs()).max(x2.abs()) as f64;
+            let max_y = y0.abs().max(y1.abs()).max(y2.abs()) as f64;
+            let delta_x = gamma(5) * (max_x + self.adx as f64 * max_z);
+            let delta_y = gamma(5) * (max_y + self.ady as f64 * max_z);
+            let delta_e = 2.0 * (gamma(2) * max_x * max_y + delta_y * max_x + delta_x * max_y);
+            let denom = det.abs() - 3.0 * delta_e;
+            if denom <= 0.0 {
+                return None;
+            }
+            let max_zs = z0.max(z1).max(z2) as f64;
+            let spread = max_zs - min_z + 2.0 * delta_z;
+            let delta_t = delta_z + 3.0 * delta_e * spread / denom + gamma(1) * t as f64;
+            if (t as f64) <= delta_t {
+                return None;
+            }
+        }
+        Some((t, (e1 * inv_det) as f32, (e2 * inv_det) as f32))
+    }
+
+    /// Runtime-dispatched [`WatertightRay::hit`].
+    #[inline]
+    fn hit_dyn(&self, t_max: f32, v0: Vec3, v1: Vec3, v2: Vec3) -> Option<(f32, f32, f32)> {
+        match self.kz {
+            0 => self.hit::<0>(t_max, v0, v1, v2),
+            1 => self.hit::<1>(t_max, v0, v1, v2),
+            _ => self.hit::<2>(t_max, v0, v1, v2),
+        }
+    }
+}
+
+/// Watertight ray–triangle intersection (Woop, Benthin & Wald 2013).
+///
+/// Returns `(t, b1, b2)` with `t` in `(0, t_max)` and `b1`, `b2` the
+/// barycentric weights of `v1` and `v2` (the weight of `v0` is
+/// `1 - b1 - b2`). Both faces are hit (no backface culling). Rays through an
+/// edge or vertex shared by two triangles hit at least one of them. Parallel
+/// rays, degenerate triangles, zero directions and non-finite input miss.
+#[inline]
+pub fn intersect_triangle(ray: &Ray, t_max: f32, v0: Vec3, v1: Vec3, v2: Vec3) -> Option<(f32, f32, f32)> {
+    WatertightRay::new(ray).hit_dyn(t_max, v0, v1, v2)
+}
+
+/// Robust self-intersection avoidance: offsets the surface point `p`
+/// (geometric normal `ng`, any length) along `±ng`, toward the side of the
+/// direction `w` the new ray will travel.
+///
+/// The offset distance is an error bound for `p` that scales with its
+/// magnitude, `2^-18 ‖p‖∞ + 2^-16` (pbrt-v4's error-bound offset with the
+/// bound estimated from `|p|`, of the same size as the integer-ULP offset of
+/// Wächter & Binder); each coordinate is then rounded one more ulp away from
+/// `p`, as in pbrt-v4. This assumes `p` was computed by barycentric
+/// interpolation of the triangle's vertices (as the BVH's `b1`, `b2` allow),
+/// not as `o + t d` from a distant origin. A zero `ng` returns `p` unchanged.
+#[inline]
+pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
+    let n = ng.normalize_or_zero();
+    if n == Vec3::ZERO {
+        return p;
+    }
+    let n = if n.dot(w) < 0.0 { -n } else { n };
+    let off = n * offset_distance(p);
+    let po = p + off;
+    let away = |q: f32, o: f32| {
+        if o > 0.0 {
+            q.next_up()
+        } else if o < 0.0 {
+            q.next_down()
+        } else {
+            q
+        }
+    };
+    Vec3::new(away(po.x, off.x), away(po.y, off.y), away(po.z, off.z))
+}
+
+/// A shadow ray between two points: from surface point `p0` (normal `n0`) to
+/// surface point `p1` (normal `n1`, or [`Vec3::ZERO`] when `p1` is not on a
+/// surface, e.g. a point light).
+///
+/// Both ends are offset off their surfaces toward each other, as in
+/// [`offset_ray_origin`] but by a distance scaled by the larger of the two
+/// points (the intersection test's rounding grows with both). At a corner
+/// (floor meeting a wall) a point on or within rounding error of the shared
+/// edge is not moved away from the *other* face by its own normal offset, so
+/// an end lying within the offset distance of the other end's surface plane
+/// is also pushed along that surface's normal, to the side the other end was
+/// offset to: the segment then runs through the open space of the corner.
+///
+/// Returns `(ray, t_max)` such that `occluded(&ray, t_max)` tests the open
+/// segment: `ray.d` spans the offset segment (not unit length) and
+/// `t_max <= 1` also leaves out the last offset distance before a surface
+/// end (`t_max = 1` for a point-light end).
+#[inline]
+pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
+    let dist = offset_distance(p0.abs().max(p1.abs()));
+    let (n0, n1) = (n0.normalize_or_zero(), n1.normalize_or_zero());
+    let s0 = if n0.dot(p1 - p0) < 0.0 { -n0 } else { n0 };
+    let mut o = p0 + s0 * dist;
+    let s1 = if n1.dot(o - p1) < 0.0 { -n1 } else { n1 };
+    let mut end = p1 + s1 * dist;
+    // Corners (a zero normal adds nothing).
+    if s1.dot(o - p1) < dist {
+        o += s1 * dist;
+    }
+    if s0.dot(end - p0) < dist {
+        end += s0 * dist;
+    }
+    let d = end - o;
+    let len = d.length();
+    let t_max = if n1 == Vec3::ZERO {
+        1.0
+    } else if len > 0.0 {
+        1.0 - (dist / len).min(0.25)
+    } else {
+        0.0
+    };
+    (Ray::new(o, d), t_max)
+}
+
+/// The distance [`offset_ray_origin`] moves `p` (before the final ulp
+/// rounding); `p` may also be a componentwise bound of several points.
+#[inline]
+fn offset_distance(p: Vec3) -> f32 {
+    OFFSET_REL * p.abs().max_element() + OFFSET_ABS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const A: Vec3 = Vec3::new(0.0, 0.0, 0.0);
+    const B: Vec3 = Vec3::new(1.0, 0.0, 0.0);
+    const C: Vec3 = Vec3::new(0.0, 1.0, 0.0);
+
+    fn down_at(x: f32, y: f32) -> Ray {
+        Ray::new(Vec3::new(x, y, 2.0), Vec3::new(0.0, 0.0, -1.0))
+    }
+
+    #[test]
+    fn hit_interior_reports_t_and_barycentrics() {
+        let (t, b1, b2) = intersect_triangle(&down_at(0.25, 0.5), f32::INFINITY, A, B, C).unwrap();
+        assert!((t - 2.0).abs() < 1e-6);
+        assert!((b1 - 0.25).abs() < 1e-6 && (b2 - 0.5).abs() < 1e-6);
+        // Barycentrics reproduce the hit point.
+        let p = A * (1.0 - b1 - b2) + B * b1 + C * b2;
+        assert!((p - down_at(0.25, 0.5).at(t)).length() < 1e-6);
+    }
+
+    #[test]
+    fn miss_outside() {
+        for (x, y) in [(0.6, 0.6), (-0.1, 0.5), (0.5, -0.1), (2.0, 2.0), (-1.0, -1.0)] {
+            assert!(intersect_triangle(&down_at(x, y), f32::INFINITY, A, B, C).is_none(), "{x} {y}");
+        }
+    }
+
+    #[test]
+    fn edges_and_vertices_hit() {
+        for (x, y) in [(0.5, 0.0), (0.0, 0.5), (0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.25, 0.75)] {
+            let h = intersect_triangle(&down_at(x, y), f32::INFINITY, A, B, C);
+            assert!(h.is_some(), "edge/vertex ({x}, {y}) missed");
+        }
+    }
+
+    #[test]
+    fn parallel_and_degenerate_rays_miss() {
+        // In the triangle's plane.
+        let r = Ray::new(Vec3::new(-1.0, 0.2, 0.0), Vec3::new(1.0, 0.0, 0.0));
+        assert!(intersect_triangle(&r, f32::INFINITY, A, B, C).is_none());
+        // Parallel, above the plane.
+        let r = Ray::new(Vec3::new(-1.0, 0.2, 0.5), Vec3::new(1.0, 0.1, 0.0));
+        assert!(intersect_triangle(&r, f32::INFINITY, A, B, C).is_none());
+        // Zero and NaN directions.
+        let r = Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::ZERO);
+        assert!(intersect_triangle(&r, f32::INFINITY, A, B, C).is_none());
+        let r = Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::new(f32::NAN, 0.0, -1.0));
+        assert!(intersect_triangle(&r, f32::INFINITY, A, B, C).is_none());
+        // Degenerate triangle (zero area) and NaN vertex.
+        assert!(intersect_triangle(&down_at(0.5, 0.0), f32::INFINITY, A, B, B * 0.5).is_none());
+        let nan = Vec3::new(f32::NAN, 0.0, 0.0);
+        assert!(intersect_triangle(&down_at(0.1, 0.1), f32::INFINITY, nan, B, C).is_none());
+    }
+
+    #[test]
+    fn both_faces_hit() {
+        let up = Ray::new(Vec3::new(0.2, 0.2, -3.0), Vec3::new(0.0, 0.0, 1.0));
+        let (t, ..) = intersect_triangle(&up, f32::INFINITY, A, B, C).unwrap();
+        assert!((t - 3.0).abs() < 1e-6);
+        // Reversed winding as well.
+        assert!(intersect_triangle(&up, f32::INFINITY, A, C, B).is_some());
+        assert!(intersect_triangle(&down_at(0.2, 0.2), f32::INFINITY, A, C, B).is_some());
+    }
+
+    #[test]
+    fn small_distant_triangles_hit() {
+        // Triangle size / distance down to 1e-7 (pbrt-v4's t bound rejects
+        // hits beyond a ratio of about 3e-6).
+        for (size, dist) in [(1e-3f32, 1e4f32), (1.0, 1e7), (1e-4, 3e2)] {
+            let c = Vec3::new(dist, 0.3 * dist, -0.2 * dist);
+            let (a, b, d) = (c, c + Vec3::new(0.0, size, 0.0), c + Vec3::new(0.0, 0.0, size));
+            let target = a * 0.4 + b * 0.3 + d * 0.3;
+            let o = Vec3::new(0.5, -0.25, 0.125);
+            let r = Ray::new(o, target - o);
+            let (t, ..) = intersect_triangle(&r, f32::INFINITY, a, b, d).expect("distant hit");
+            assert!((t - 1.0).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn t_range_is_open() {
+        let r = down_at(0.2, 0.2);
+        assert!(intersect_triangle(&r, 2.0, A, B, C).is_none(), "t == t_max must miss");
+        assert!(intersect_triangle(&r, 2.0001, A, B, C).is_some());
+        assert!(intersect_triangle(&r, 1.0, A, B, C).is_none());
+        assert!(intersect_triangle(&r, 0.0, A, B, C).is_none());
+        // Behind the origin.
+        let away = Ray::new(Vec3::new(0.2, 0.2, 2.0), Vec3::new(0.0, 0.0, 1.0));
+        assert!(intersect_triangle(&away, f32::INFINITY, A, B, C).is_none());
+        // Origin exactly on the triangle: t = 0 is not a hit.
+        let on = Ray::new(Vec3::new(0.2, 0.2, 0.0), Vec3::new(0.3, -0.1, 1.0));
+        assert!(intersect_triangle(&on, f32::INFINITY, A, B, C).is_none());
+        // Direction length scales t.
+        let (t, ..) = intersect_triangle(&Ray::new(r.o, r.d * 4.0), f32::INFINITY, A, B, C).unwrap();
+        assert!((t - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn shared_edge_of_quad_never_leaks() {
+        // Quad split along its diagonal; rays aimed at points of the diagonal.
+        let d = Vec3::new(1.0, 1.0, 0.0);
+        for i in 1..1000 {
+            let s = i as f32 / 1000.0;
+            let target = Vec3::new(s, s, 0.0);
+            for o in [Vec3::new(s, s, 1.0), Vec3::new(0.3, -0.2, 1.7), Vec3::new(-2.0, 3.0, -0.9)] {
+                let r = Ray::new(o, target - o);
+                let h0 = intersect_triangle(&r, f32::INFINITY, A, B, d);
+                let h1 = intersect_triangle(&r, f32::INFINITY, A, d, C);
+                assert!(h0.is_some() || h1.is_some(), "leak at s = {s}, o = {o}");
+            }
+        }
+    }
+
+    #[test]
+    fn offset_moves_to_the_side_of_w() {
+        let p = Vec3::new(0.3, 0.0, 0.4);
+        let up = offset_ray_origin(p, Vec3::Y, Vec3::new(0.1, 1.0, 0.0));
+        let down = offset_ray_origin(p, Vec3::Y, Vec3::new(0.1, -1.0, 0.0));
+        assert!(up.y > 0.0 && down.y < 0.0);
+        assert_eq!((up.x, up.z), (p.x, p.z));
+        // Normal length and sign do not matter, only the side of w.
+        assert_eq!(offset_ray_origin(p, -3.0 * Vec3::Y, Vec3::Y), up);
+        // Zero normal: unchanged.
+        assert_eq!(offset_ray_origin(p, Vec3::ZERO, Vec3::Y), p);
+        // Scales with the magnitude of p.
+        let far = Vec3::new(1e4, 0.0, 0.0);
+        assert!(offset_ray_origin(far, Vec3::Y, Vec3::Y).y > 1e4 * 1e-6);
+    }
+
+    #[test]
+    fn spawn_ray_to_spans_the_segment() {
+        let p0 = Vec3::new(0.5, 0.0, 0.5);
+        let p1 = Vec3::new(0.0, 0.5, 0.5);
+        let (r, t_max) = spawn_ray_to(p0, Vec3::Y, p1, Vec3::X);
+        assert!(t_max < 1.0 && t_max > 0.999);
+        assert!(r.o.x > 0.0, "corner pull keeps the origin off the wall");
+        assert!(r.o.y > 0.0 && (r.o - p0).length() < 1e-3);
+        let end = r.at(1.0);
+        assert!(end.x > 0.0 && (end - p1).length() < 1e-3);
+        // Floor and wall are not hit inside (0, t_max).
+        let floor = [Vec3::ZERO, Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
+        let wall = [Vec3::ZERO, Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
+        assert!(intersect_triangle(&r, t_max, floor[0], floor[1], floor[2]).is_none());
+        assert!(intersect_triangle(&r, t_max, wall[0], wall[1], wall[2]).is_none());
+        // Point-light target: no offset at the far end.
+        let (r, _) = spawn_ray_to(p0, Vec3::Y, Vec3::new(0.5, 1.0, 0.5), Vec3::ZERO);
+        assert!((r.at(1.0) - Vec3::new(0.5, 1.0, 0.5)).length() < 1e-6);
+    }
+}

@@ -1,0 +1,70 @@
+//! Direct lighting: emission plus one reflection of emitted light (`Le + R Le`),
+//! estimated with light and BSDF sampling combined by MIS.
+
+use super::{add_layer, RayCounts, World};
+use crate::geometry::intersect::{offset_ray_origin, spawn_ray_to};
+use crate::geometry::Ray;
+use crate::math::sampling::power_heuristic;
+use crate::math::Frame;
+use crate::sampler::{SampleStream, CAMERA_DIMENSIONS};
+use crate::spectrum::Rgb;
+
+/// Direct-lighting integrator (the first two terms of the Neumann series).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DirectIntegrator;
+
+impl DirectIntegrator {
+    /// Radiance along `ray`; see [`super::Integrator::li`].
+    pub fn li(&self, world: &World, ray: Ray, stream: &mut SampleStream, layers: &mut [Rgb], rays: &mut RayCounts) -> Rgb {
+        rays.closest += 1;
+        let Some(hit) = world.intersect(&ray, f32::INFINITY) else { return Rgb::ZERO };
+        let wo = -ray.d;
+        let mut l = world.emitted(&hit, wo);
+        add_layer(layers, 0, l);
+
+        let (ng, ns) = if hit.ng.dot(wo) < 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+        let frame = Frame::from_normal(ns);
+        let wo_local = frame.to_local(wo);
+        let bsdf = world.bsdf(&hit);
+        stream.set_dimension(CAMERA_DIMENSIONS);
+        let u_select = stream.next_1d();
+        let u_light = stream.next_2d();
+        let u_bsdf = stream.next_2d();
+        let mut direct = Rgb::ZERO;
+
+        // Light sampling.
+        if !bsdf.is_specular() {
+            if let Some(ls) = world.lights.sample(hit.p, u_select, u_light) {
+                let wi_local = frame.to_local(ls.wi);
+                let f = bsdf.eval(wo_local, wi_local);
+                if ls.wi.dot(ng) > 0.0 && !f.is_black() {
+                    let (shadow, t_max) = spawn_ray_to(hit.p, ng, ls.p, ls.n);
+                    rays.shadow += 1;
+                    if !world.occluded(&shadow, t_max) {
+                        let w = power_heuristic(ls.pdf, bsdf.pdf(wo_local, wi_local));
+                        direct += f * ls.radiance * (wi_local.z.abs() * w / ls.pdf);
+                    }
+                }
+            }
+        }
+
+        // BSDF sampling.
+        if let Some(bs) = bsdf.sample(wo_local, u_bsdf) {
+            let wi = frame.to_world(bs.wi);
+            if wi.dot(ng) > 0.0 {
+                rays.closest += 1;
+                let next = Ray::new(offset_ray_origin(hit.p, ng, wi), wi);
+                if let Some(h2) = world.intersect(&next, f32::INFINITY) {
+                    if h2.light != u32::MAX {
+                        let le = world.emitted(&h2, -wi);
+                        let w = if bs.specular { 1.0 } else { power_heuristic(bs.pdf, world.lights.pdf(h2.light, hit.p, h2.p)) };
+                        direct += bs.weight * le * w;
+                    }
+                }
+            }
+        }
+        add_layer(layers, 1, direct);
+        l += direct;
+        l
+    }
+}

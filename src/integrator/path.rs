@@ -1,0 +1,117 @@
+//! Unbiased path tracing with next-event estimation and multiple importance
+//! sampling (Veach 1997; pbrt-v4 `PathIntegrator`).
+
+use super::{add_layer, RayCounts, World};
+use crate::geometry::intersect::{offset_ray_origin, spawn_ray_to};
+use crate::geometry::Ray;
+use crate::math::sampling::power_heuristic;
+use crate::math::Frame;
+use crate::sampler::{SampleStream, CAMERA_DIMENSIONS, DIMENSIONS_PER_BOUNCE};
+use crate::spectrum::Rgb;
+
+/// Path tracer. `max_depth` counts scattering events as in pbrt: 0 shows
+/// emitters only, 1 is direct lighting, and so on.
+#[derive(Clone, Copy, Debug)]
+pub struct PathIntegrator {
+    /// Maximum number of scattering events.
+    pub max_depth: u32,
+}
+
+
+impl PathIntegrator {
+    /// Radiance along `ray`; see [`super::Integrator::li`].
+    pub fn li(&self, world: &World, mut ray: Ray, stream: &mut SampleStream, layers: &mut [Rgb], rays: &mut RayCounts) -> Rgb {
+        let mut l = Rgb::ZERO;
+        let mut beta = Rgb::ONE;
+        let mut depth = 0u32;
+        // State of the previous vertex, for MIS on emitters hit by BSDF sampling.
+        let mut specular_bounce = true;
+        let mut prev_p = ray.o;
+        let mut prev_pdf = 0.0f32;
+        loop {
+            rays.closest += 1;
+            let Some(hit) = world.intersect(&ray, f32::INFINITY) else { break };
+            let wo = -ray.d;
+
+            // Emission reached by the previous bounce (or seen directly).
+            if hit.light != u32::MAX {
+                let le = world.emitted(&hit, wo);
+                if !le.is_black() {
+                    let w = if specular_bounce {
+                        1.0
+                    } else {
+                        let light_pdf = world.lights.pdf(hit.light, prev_p, hit.p);
+                        power_heuristic(prev_pdf, light_pdf)
+                    };
+                    let c = beta * le * w;
+                    l += c;
+                    add_layer(layers, depth, c);
+                }
+            }
+            if depth == self.max_depth {
+                break;
+            }
+            depth += 1;
+
+            // Shading frame on the side the path arrives from.
+            let (ng, ns) = if hit.ng.dot(wo) < 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+            let frame = Frame::from_normal(ns);
+            let wo_local = frame.to_local(wo);
+            let bsdf = world.bsdf(&hit);
+            stream.set_dimension(CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE);
+            let u_select = stream.next_1d();
+            let u_light = stream.next_2d();
+            let u_bsdf = stream.next_2d();
+            let u_rr = stream.next_1d();
+
+            // Next-event estimation: sample a light, trace a shadow ray.
+            if !bsdf.is_specular() {
+                if let Some(ls) = world.lights.sample(hit.p, u_select, u_light) {
+                    let wi_local = frame.to_local(ls.wi);
+                    // Reject directions on the other side of the geometric surface (no leaks).
+                    if ls.wi.dot(ng) > 0.0 {
+                        let f = bsdf.eval(wo_local, wi_local);
+                        if !f.is_black() {
+                            let (shadow, t_max) = spawn_ray_to(hit.p, ng, ls.p, ls.n);
+                            rays.shadow += 1;
+                            if !world.occluded(&shadow, t_max) {
+                                let bsdf_pdf = bsdf.pdf(wo_local, wi_local);
+                                let w = power_heuristic(ls.pdf, bsdf_pdf);
+                                let c = beta * f * ls.radiance * (wi_local.z.abs() * w / ls.pdf);
+                                l += c;
+                                add_layer(layers, depth, c);
+                            }
+                        }
+                    }
+                }
+            }
+
+            // Continue the path by sampling the BSDF.
+            let Some(bs) = bsdf.sample(wo_local, u_bsdf) else { break };
+            let wi = frame.to_world(bs.wi);
+            if wi.dot(ng) <= 0.0 {
+                break; // shading normal sent the path under the surface
+            }
+            beta *= bs.weight;
+            if beta.is_black() {
+                break;
+            }
+            specular_bounce = bs.specular;
+            prev_pdf = bs.pdf;
+            prev_p = hit.p;
+
+            // Russian roulette (unbiased: survivors are reweighted by 1/(1-q)).
+            let m = beta.max_component();
+            if m < 1.0 && depth > 1 {
+                let q = (1.0 - m).max(0.0);
+                if u_rr < q {
+                    break;
+                }
+                beta *= 1.0 / (1.0 - q);
+            }
+            ray = Ray::new(offset_ray_origin(hit.p, ng, wi), wi);
+        }
+        l
+    }
+}
+

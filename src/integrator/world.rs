@@ -1,0 +1,114 @@
+//! The render-time view of a scene: BVH, triangle lookup and lights together.
+
+use crate::accel::Bvh;
+use crate::geometry::Ray;
+use crate::light::LightSet;
+use crate::material::Bsdf;
+use crate::math::Vec3;
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+
+/// Geometry and lights prepared for ray queries; shared read-only by all threads.
+#[derive(Debug)]
+pub struct World<'a> {
+    /// The scene this was built from.
+    pub scene: &'a Scene,
+    /// Acceleration structure over every triangle (shape-major order).
+    pub bvh: Bvh,
+    /// For each global triangle: (shape index, triangle index in shape).
+    prims: Vec<(u32, u32)>,
+    /// For each global triangle: its light index, or `u32::MAX`.
+    prim_light: Vec<u32>,
+    /// Area lights.
+    pub lights: LightSet,
+    /// BSDF of each material (no textures yet).
+    bsdfs: Vec<Bsdf>,
+}
+
+/// A ray–surface intersection with everything shading needs.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceHit {
+    /// Hit point.
+    pub p: Vec3,
+    /// Ray parameter.
+    pub t: f32,
+    /// Unit geometric normal (front side, see [`crate::scene::Shape`]).
+    pub ng: Vec3,
+    /// Unit shading normal (on the same side as `ng`).
+    pub ns: Vec3,
+    /// Global triangle index.
+    pub prim: u32,
+    /// Light index of the triangle or `u32::MAX`.
+    pub light: u32,
+    /// Shape index.
+    pub shape: u32,
+}
+
+impl<'a> World<'a> {
+    /// Builds the BVH and light set for `scene`.
+    pub fn new(scene: &'a Scene) -> World<'a> {
+        let mut tris = Vec::with_capacity(scene.triangle_count());
+        let mut prims = Vec::with_capacity(scene.triangle_count());
+        for (si, shape) in scene.shapes.iter().enumerate() {
+            for ti in 0..shape.mesh.len() {
+                tris.push(shape.mesh.triangle(ti));
+                prims.push((si as u32, ti as u32));
+            }
+        }
+        let bvh = Bvh::build(&tris);
+        let (lights, prim_light) = LightSet::from_scene(scene);
+        let bsdfs = scene.materials.iter().map(|m| m.material.bsdf()).collect();
+        World { scene, bvh, prims, prim_light, lights, bsdfs }
+    }
+
+    /// Closest intersection along `ray` with `t` in `(0, t_max)`.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceHit> {
+        let hit = self.bvh.intersect(ray, t_max)?;
+        let (si, ti) = self.prims[hit.prim as usize];
+        let shape = &self.scene.shapes[si as usize];
+        let mesh = &shape.mesh;
+        let [ia, ib, ic] = mesh.indices[ti as usize];
+        let (a, b, c) = (mesh.positions[ia as usize], mesh.positions[ib as usize], mesh.positions[ic as usize]);
+        let b0 = 1.0 - hit.b1 - hit.b2;
+        let p = a * b0 + b * hit.b1 + c * hit.b2;
+        let mut ng = (b - a).cross(c - a).normalize_or_zero();
+        let ns = if mesh.normals.is_empty() {
+            ng
+        } else {
+            let n = mesh.normals[ia as usize] * b0 + mesh.normals[ib as usize] * hit.b1 + mesh.normals[ic as usize] * hit.b2;
+            let n = n.normalize_or_zero();
+            if n.dot(ng) < 0.0 {
+                ng = -ng;
+            }
+            if n == Vec3::ZERO {
+                ng
+            } else {
+                n
+            }
+        };
+        Some(SurfaceHit { p, t: hit.t, ng, ns, prim: hit.prim, light: self.prim_light[hit.prim as usize], shape: si })
+    }
+
+    /// True when something blocks `ray` within `(0, t_max)`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        self.bvh.occluded(ray, t_max)
+    }
+
+    /// BSDF at a hit.
+    #[inline]
+    pub fn bsdf(&self, hit: &SurfaceHit) -> Bsdf {
+        self.bsdfs[self.scene.shapes[hit.shape as usize].material]
+    }
+
+    /// Radiance emitted at `hit` toward direction `w` (pointing away).
+    #[inline]
+    pub fn emitted(&self, hit: &SurfaceHit, w: Vec3) -> Rgb {
+        if hit.light == u32::MAX {
+            Rgb::ZERO
+        } else {
+            self.lights.get(hit.light).radiance_toward(w)
+        }
+    }
+}

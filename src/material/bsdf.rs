@@ -1,0 +1,144 @@
+use crate::math::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+use crate::math::{Vec2, Vec3};
+use crate::spectrum::Rgb;
+use std::f32::consts::FRAC_1_PI;
+
+/// A BSDF in the local shading frame. Closed set → enum dispatch on the hot path.
+///
+/// Directions are unit vectors pointing away from the surface; `wo.z > 0` is
+/// guaranteed by the caller (the frame is flipped to the viewer's side), so
+/// these reflect on either side of a surface, as pbrt's do.
+#[derive(Clone, Copy, Debug)]
+pub enum Bsdf {
+    /// Lambertian: `f = R / π`.
+    Diffuse {
+        /// Albedo.
+        reflectance: Rgb,
+    },
+    /// Ideal mirror: `f = R δ(ωi − reflect(ωo)) / |cos θi|`.
+    Mirror {
+        /// Reflectance.
+        reflectance: Rgb,
+    },
+}
+
+/// A sampled incident direction.
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSample {
+    /// Incident direction (local frame).
+    pub wi: Vec3,
+    /// `f(wo, wi) |cos θi| / pdf`: the throughput multiplier.
+    pub weight: Rgb,
+    /// Solid-angle pdf (meaningless, set to 1, for Dirac lobes).
+    pub pdf: f32,
+    /// True for a Dirac lobe: light sampling cannot reach it, MIS does not apply.
+    pub specular: bool,
+}
+
+impl Bsdf {
+    /// True when the BSDF has only Dirac lobes (no point in light sampling).
+    #[inline]
+    pub fn is_specular(&self) -> bool {
+        matches!(self, Bsdf::Mirror { .. })
+    }
+
+    /// `f(wo, wi)`; zero for Dirac lobes and for transmission.
+    #[inline]
+    pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
+        match *self {
+            Bsdf::Diffuse { reflectance } => {
+                if wo.z > 0.0 && wi.z > 0.0 {
+                    reflectance * FRAC_1_PI
+                } else {
+                    Rgb::ZERO
+                }
+            }
+            Bsdf::Mirror { .. } => Rgb::ZERO,
+        }
+    }
+
+    /// Solid-angle pdf with which [`Bsdf::sample`] picks `wi` (0 for Dirac lobes).
+    #[inline]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        match *self {
+            Bsdf::Diffuse { .. } => {
+                if wo.z > 0.0 && wi.z > 0.0 {
+                    cosine_hemisphere_pdf(wi.z)
+                } else {
+                    0.0
+                }
+            }
+            Bsdf::Mirror { .. } => 0.0,
+        }
+    }
+
+    /// Samples an incident direction for outgoing `wo`, using `u` in `[0,1)²`.
+    #[inline]
+    pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        match *self {
+            Bsdf::Diffuse { reflectance } => {
+                let wi = cosine_hemisphere(u);
+                let pdf = cosine_hemisphere_pdf(wi.z);
+                if pdf <= 0.0 {
+                    return None;
+                }
+                // f cos / pdf = (R/π) cos / (cos/π) = R.
+                Some(BsdfSample { wi, weight: reflectance, pdf, specular: false })
+            }
+            Bsdf::Mirror { reflectance } => {
+                Some(BsdfSample { wi: Vec3::new(-wo.x, -wo.y, wo.z), weight: reflectance, pdf: 1.0, specular: true })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::sampling::uniform_sphere;
+
+    /// ∫ f cos dω over the hemisphere equals the albedo (energy), estimated
+    /// with stratified uniform-sphere samples.
+    #[test]
+    fn diffuse_albedo_and_reciprocity() {
+        let b = Bsdf::Diffuse { reflectance: Rgb::splat(0.8) };
+        let wo = Vec3::new(0.3, 0.1, 0.9).normalize();
+        let n = 256;
+        let mut sum = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let wi = uniform_sphere(Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32));
+                let f = b.eval(wo, wi);
+                sum += (f.r * wi.z.max(0.0)) as f64 * 4.0 * std::f64::consts::PI;
+                assert_eq!(b.eval(wo, wi), b.eval(wi, wo));
+            }
+        }
+        let albedo = sum / (n * n) as f64;
+        assert!((albedo - 0.8).abs() < 2e-3, "albedo {albedo}");
+    }
+
+    #[test]
+    fn diffuse_sampling_weight_matches_eval_over_pdf() {
+        let b = Bsdf::Diffuse { reflectance: Rgb::new(0.2, 0.5, 0.7) };
+        let wo = Vec3::Z;
+        for i in 0..16 {
+            let s = b.sample(wo, Vec2::new((i as f32 + 0.5) / 16.0, 0.37)).unwrap();
+            let f = b.eval(wo, s.wi);
+            let w = f * (s.wi.z / s.pdf);
+            assert!((w.g - s.weight.g).abs() < 1e-4);
+            assert!((b.pdf(wo, s.wi) - s.pdf).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn mirror_reflects() {
+        let b = Bsdf::Mirror { reflectance: Rgb::ONE };
+        let wo = Vec3::new(0.6, 0.0, 0.8);
+        let s = b.sample(wo, Vec2::ZERO).unwrap();
+        assert!(s.specular && (s.wi - Vec3::new(-0.6, 0.0, 0.8)).length() < 1e-6);
+        assert!(b.eval(wo, s.wi).is_black() && b.pdf(wo, s.wi) == 0.0);
+    }
+}

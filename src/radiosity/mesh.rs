@@ -1,0 +1,404 @@
+//! Meshing for radiosity: scene triangles → planar patches → elements.
+//!
+//! Follows HELIOS's data model (Ashdown): each input polygon becomes a
+//! [`Patch`] (a coplanar pair of triangles forming a convex quad stays a
+//! quad), each patch is subdivided into [`Element`]s on a regular grid
+//! (quads: `nu × nv` sub-quads; triangles: `n²` sub-triangles), and elements
+//! of one patch share [`Vertex`]-indices so values can be interpolated
+//! smoothly without blurring across creases between patches.
+
+use super::RadiosityError;
+use crate::math::Vec3;
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+use std::collections::HashMap;
+use std::ops::Range;
+
+/// How finely to subdivide patches into elements.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Subdivision {
+    /// No element larger than this area (scene units²).
+    MaxArea(f32),
+    /// About this many elements in total (area-proportional).
+    Elements(usize),
+}
+
+/// Shape of a patch's element grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PatchGrid {
+    /// Quad patch with corners `c0 c1 c2 c3`, split into `nu` × `nv` quads
+    /// (`u` along `c0→c1`, `v` along `c0→c3`); vertex `(i, j)` is `j (nu+1) + i`.
+    Quad {
+        /// Divisions along `c0→c1`.
+        nu: u32,
+        /// Divisions along `c0→c3`.
+        nv: u32,
+    },
+    /// Triangle patch split into `n²` triangles on a barycentric grid.
+    Triangle {
+        /// Divisions per edge.
+        n: u32,
+    },
+}
+
+/// An input polygon (triangle or planar convex quad) of one scene shape.
+#[derive(Clone, Debug)]
+pub struct Patch {
+    /// Scene shape it comes from.
+    pub shape: u32,
+    /// Corners in counter-clockwise order seen from the front (3 or 4 used).
+    pub corners: [Vec3; 4],
+    /// Number of corners (3 or 4).
+    pub n_corners: u8,
+    /// Unit front normal.
+    pub normal: Vec3,
+    /// Area.
+    pub area: f32,
+    /// Diffuse reflectance ρ.
+    pub reflectance: Rgb,
+    /// Emitted radiance `Le` (radiosity `E = π Le`; we solve in radiance units).
+    pub emission: Rgb,
+    /// Its elements, a range of [`RadiosityMesh::elements`].
+    pub elements: Range<u32>,
+    /// Its vertices, a range of [`RadiosityMesh::vertices`].
+    pub vertices: Range<u32>,
+    /// Element grid layout.
+    pub grid: PatchGrid,
+}
+
+/// The unit of the radiosity solution: a planar triangle or quad of one patch.
+#[derive(Clone, Copy, Debug)]
+pub struct Element {
+    /// Owning patch.
+    pub patch: u32,
+    /// Corners (counter-clockwise from the front); `corners[3]` unused for triangles.
+    pub corners: [Vec3; 4],
+    /// Indices of the corners in [`RadiosityMesh::vertices`].
+    pub vertex_ids: [u32; 4],
+    /// Number of corners (3 or 4).
+    pub n_corners: u8,
+    /// Centroid.
+    pub center: Vec3,
+    /// Unit front normal (the patch's).
+    pub normal: Vec3,
+    /// Area.
+    pub area: f32,
+}
+
+impl Element {
+    /// The corners actually used.
+    #[inline]
+    pub fn polygon(&self) -> &[Vec3] {
+        &self.corners[..self.n_corners as usize]
+    }
+
+    /// Point at parametric coordinates `(s, t)` in `[0,1]²`: bilinear for
+    /// quads, a uniform map of the square onto the triangle for triangles.
+    #[inline]
+    pub fn point_at(&self, s: f32, t: f32) -> Vec3 {
+        let c = &self.corners;
+        if self.n_corners == 4 {
+            let a = c[0].lerp(c[1], s);
+            let b = c[3].lerp(c[2], s);
+            a.lerp(b, t)
+        } else {
+            // Square → triangle: (s, t) ↦ (1-√s, √s (1-t), √s t) barycentrics.
+            let r = s.sqrt();
+            c[0] * (1.0 - r) + c[1] * (r * (1.0 - t)) + c[2] * (r * t)
+        }
+    }
+}
+
+/// Radiosity geometry of a whole scene.
+#[derive(Clone, Debug, Default)]
+pub struct RadiosityMesh {
+    /// Patches in shape order.
+    pub patches: Vec<Patch>,
+    /// Elements, grouped by patch.
+    pub elements: Vec<Element>,
+    /// Vertex positions, grouped by patch (not shared across patches).
+    pub vertices: Vec<Vec3>,
+    /// Warnings (non-diffuse materials approximated, degenerate input skipped).
+    pub warnings: Vec<String>,
+}
+
+fn tri_normal_area(a: Vec3, b: Vec3, c: Vec3) -> (Vec3, f32) {
+    let n = (b - a).cross(c - a);
+    let l = n.length();
+    (if l > 0.0 { n / l } else { Vec3::ZERO }, 0.5 * l)
+}
+
+/// Front normal of triangle `i` of `shape`, following the scene's orientation
+/// convention (geometric normal flipped toward the shading normals).
+fn front_normal(mesh: &crate::geometry::TriangleMesh, i: usize) -> (Vec3, f32) {
+    let [a, b, c] = mesh.triangle(i);
+    let (mut n, area) = tri_normal_area(a, b, c);
+    if !mesh.normals.is_empty() {
+        let [ia, ib, ic] = mesh.indices[i];
+        let ns = mesh.normals[ia as usize] + mesh.normals[ib as usize] + mesh.normals[ic as usize];
+        if ns.dot(n) < 0.0 {
+            n = -n;
+        }
+    }
+    (n, area)
+}
+
+impl RadiosityMesh {
+    /// Builds patches and elements for every shape of `scene`.
+    pub fn build(scene: &Scene, subdivision: Subdivision) -> Result<RadiosityMesh, RadiosityError> {
+        let mut out = RadiosityMesh::default();
+        let mut polys: Vec<(u32, Vec<Vec3>, Vec3, f32, Rgb, Rgb)> = Vec::new();
+        let mut warned = std::collections::HashSet::new();
+        for (si, shape) in scene.shapes.iter().enumerate() {
+            let named = scene.materials.get(shape.material).ok_or_else(|| RadiosityError::Invalid {
+                message: format!("{}: material index {} out of range", shape.origin, shape.material),
+            })?;
+            let material = named.material;
+            if !matches!(material, crate::material::Material::Diffuse { .. }) && warned.insert(shape.material) {
+                out.warnings.push(format!(
+                    "material \"{}\" ({}) is not diffuse: radiosity treats it as diffuse with its albedo",
+                    named.name,
+                    material.type_name()
+                ));
+            }
+            let rho = material.albedo();
+            let emission = shape.emission.map(|e| e.radiance).unwrap_or(Rgb::ZERO);
+            let two_sided = shape.emission.map(|e| e.two_sided).unwrap_or(false) && !emission.is_black();
+            let mut degenerate = 0usize;
+            for (poly, n, area) in group_polygons(&shape.mesh, &mut degenerate) {
+                if two_sided {
+                    let mut back = poly.clone();
+                    back.reverse();
+                    polys.push((si as u32, back, -n, area, rho, emission));
+                }
+                polys.push((si as u32, poly, n, area, rho, emission));
+            }
+            if degenerate > 0 {
+                out.warnings.push(format!("{}: skipped {degenerate} zero-area triangles", shape.origin));
+            }
+        }
+        if polys.is_empty() {
+            return Err(RadiosityError::Invalid { message: "scene has no surfaces with positive area".into() });
+        }
+        let max_area = match subdivision {
+            Subdivision::MaxArea(a) if a > 0.0 && a.is_finite() => a,
+            Subdivision::Elements(n) if n > 0 => {
+                let total: f32 = polys.iter().map(|p| p.3).sum();
+                total / n as f32
+            }
+            _ => return Err(RadiosityError::Invalid { message: "element size must be positive".into() }),
+        };
+        for (shape, poly, normal, area, reflectance, emission) in polys {
+            out.add_patch(shape, &poly, normal, area, reflectance, emission, max_area);
+        }
+        Ok(out)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn add_patch(&mut self, shape: u32, poly: &[Vec3], normal: Vec3, area: f32, reflectance: Rgb, emission: Rgb, max_area: f32) {
+        let pi = self.patches.len() as u32;
+        let e0 = self.elements.len() as u32;
+        let v0 = self.vertices.len() as u32;
+        let mut corners = [Vec3::ZERO; 4];
+        corners[..poly.len()].copy_from_slice(poly);
+        let grid = if poly.len() == 4 {
+            let lu = (poly[1] - poly[0]).length().max((poly[2] - poly[3]).length());
+            let lv = (poly[3] - poly[0]).length().max((poly[2] - poly[1]).length());
+            // Square-ish elements of area ≤ max_area.
+            let h = max_area.sqrt();
+            let nu = ((lu / h).ceil() as u32).clamp(1, 4096);
+            let nv = ((lv / h).ceil() as u32).clamp(1, 4096);
+            for j in 0..=nv {
+                for i in 0..=nu {
+                    let (s, t) = (i as f32 / nu as f32, j as f32 / nv as f32);
+                    let a = poly[0].lerp(poly[1], s);
+                    let b = poly[3].lerp(poly[2], s);
+                    self.vertices.push(a.lerp(b, t));
+                }
+            }
+            for j in 0..nv {
+                for i in 0..nu {
+                    let id = |i: u32, j: u32| v0 + j * (nu + 1) + i;
+                    let ids = [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)];
+                    self.push_element(pi, ids, 4, normal);
+                }
+            }
+            PatchGrid::Quad { nu, nv }
+        } else {
+            let n = (((area / max_area).sqrt()).ceil() as u32).clamp(1, 4096);
+            // Vertex (i, j), i + j ≤ n, at poly[0] + i/n (p1-p0) + j/n (p2-p0).
+            let mut starts = Vec::with_capacity(n as usize + 1);
+            let mut acc = 0u32;
+            for j in 0..=n {
+                starts.push(acc);
+                acc += n + 1 - j;
+            }
+            for j in 0..=n {
+                for i in 0..=(n - j) {
+                    let p = poly[0] + (poly[1] - poly[0]) * (i as f32 / n as f32) + (poly[2] - poly[0]) * (j as f32 / n as f32);
+                    self.vertices.push(p);
+                }
+            }
+            let id = |i: u32, j: u32| v0 + starts[j as usize] + i;
+            for j in 0..n {
+                for i in 0..(n - j) {
+                    self.push_element(pi, [id(i, j), id(i + 1, j), id(i, j + 1), u32::MAX], 3, normal);
+                    if i + j + 1 < n {
+                        self.push_element(pi, [id(i + 1, j), id(i + 1, j + 1), id(i, j + 1), u32::MAX], 3, normal);
+                    }
+                }
+            }
+            PatchGrid::Triangle { n }
+        };
+        self.patches.push(Patch {
+            shape,
+            corners,
+            n_corners: poly.len() as u8,
+            normal,
+            area,
+            reflectance,
+            emission,
+            elements: e0..self.elements.len() as u32,
+            vertices: v0..self.vertices.len() as u32,
+            grid,
+        });
+    }
+
+    fn push_element(&mut self, patch: u32, ids: [u32; 4], n: u8, normal: Vec3) {
+        let mut corners = [Vec3::ZERO; 4];
+        for k in 0..n as usize {
+            corners[k] = self.vertices[ids[k] as usize];
+        }
+        let (area, center) = polygon_area_centroid(&corners[..n as usize]);
+        self.elements.push(Element { patch, corners, vertex_ids: ids, n_corners: n, center, normal, area });
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.elements.len()
+    }
+
+    /// True when there are no elements.
+    pub fn is_empty(&self) -> bool {
+        self.elements.is_empty()
+    }
+
+    /// Reflectance of element `i`.
+    #[inline]
+    pub fn reflectance(&self, i: usize) -> Rgb {
+        self.patches[self.elements[i].patch as usize].reflectance
+    }
+
+    /// Emitted radiance of element `i`.
+    #[inline]
+    pub fn emission(&self, i: usize) -> Rgb {
+        self.patches[self.elements[i].patch as usize].emission
+    }
+
+    /// Triangles of all elements (quads split in two) with the element index
+    /// of each, for building a BVH over the radiosity mesh.
+    pub fn triangles(&self) -> (Vec<[Vec3; 3]>, Vec<u32>) {
+        let mut tris = Vec::with_capacity(self.elements.len() * 2);
+        let mut owner = Vec::with_capacity(self.elements.len() * 2);
+        for (i, e) in self.elements.iter().enumerate() {
+            let c = &e.corners;
+            tris.push([c[0], c[1], c[2]]);
+            owner.push(i as u32);
+            if e.n_corners == 4 {
+                tris.push([c[0], c[2], c[3]]);
+                owner.push(i as u32);
+            }
+        }
+        (tris, owner)
+    }
+}
+
+/// Area and centroid of a planar polygon.
+pub fn polygon_area_centroid(p: &[Vec3]) -> (f32, Vec3) {
+    let mut area = 0.0f32;
+    let mut c = Vec3::ZERO;
+    for k in 1..p.len().saturating_sub(1) {
+        let a = 0.5 * (p[k] - p[0]).cross(p[k + 1] - p[0]).length();
+        area += a;
+        c += a * (p[0] + p[k] + p[k + 1]) / 3.0;
+    }
+    let center = if area > 0.0 { c / area } else { p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32 };
+    (area, center)
+}
+
+/// Groups a shape's triangles into polygons: a triangle and its neighbour
+/// across its longest edge merge into a quad when coplanar and convex.
+/// Returns (polygon corners CCW from the front, front normal, area).
+fn group_polygons(mesh: &crate::geometry::TriangleMesh, degenerate: &mut usize) -> Vec<(Vec<Vec3>, Vec3, f32)> {
+    let n = mesh.len();
+    let mut info = Vec::with_capacity(n);
+    for i in 0..n {
+        let (nrm, area) = front_normal(mesh, i);
+        // Corner order CCW about the front normal.
+        let [a, b, c] = mesh.indices[i];
+        let (pa, pb, pc) = (mesh.positions[a as usize], mesh.positions[b as usize], mesh.positions[c as usize]);
+        let ccw = (pb - pa).cross(pc - pa).dot(nrm) >= 0.0;
+        let ids = if ccw { [a, b, c] } else { [a, c, b] };
+        let ok = area > 0.0 && area.is_finite() && nrm != Vec3::ZERO;
+        if !ok {
+            *degenerate += 1;
+        }
+        info.push((ids, nrm, area, ok));
+    }
+    // Directed edge (u, v) → triangle that has it.
+    let mut edges: HashMap<(u32, u32), usize> = HashMap::with_capacity(3 * n);
+    for (t, (ids, _, _, ok)) in info.iter().enumerate() {
+        if *ok {
+            for k in 0..3 {
+                edges.insert((ids[k], ids[(k + 1) % 3]), t);
+            }
+        }
+    }
+    let pos = |i: u32| mesh.positions[i as usize];
+    let mut used = vec![false; n];
+    let mut out = Vec::with_capacity(n);
+    for t in 0..n {
+        let (ids, nrm, area, ok) = info[t];
+        if !ok || used[t] {
+            continue;
+        }
+        used[t] = true;
+        // Longest edge k: (ids[k], ids[k+1]); opposite corner ids[k+2].
+        let k = (0..3)
+            .max_by(|&x, &y| {
+                let lx = (pos(ids[x]) - pos(ids[(x + 1) % 3])).length_squared();
+                let ly = (pos(ids[y]) - pos(ids[(y + 1) % 3])).length_squared();
+                lx.total_cmp(&ly)
+            })
+            .unwrap_or(0);
+        let (u, v, w) = (ids[k], ids[(k + 1) % 3], ids[(k + 2) % 3]);
+        let mut merged = false;
+        if let Some(&o) = edges.get(&(v, u)) {
+            let (oids, onrm, oarea, _) = info[o];
+            if !used[o] && o != t && onrm.dot(nrm) > 0.9999 {
+                let x = oids.iter().copied().find(|&q| q != u && q != v).unwrap_or(u);
+                // Quad u, x, v, w must be convex and planar.
+                let quad = [pos(u), pos(x), pos(v), pos(w)];
+                let planar = (pos(x) - pos(u)).dot(nrm).abs() <= 1e-4 * (pos(v) - pos(u)).length();
+                if planar && is_convex(&quad, nrm) {
+                    used[o] = true;
+                    merged = true;
+                    out.push((quad.to_vec(), nrm, area + oarea));
+                }
+            }
+        }
+        if !merged {
+            out.push((vec![pos(ids[0]), pos(ids[1]), pos(ids[2])], nrm, area));
+        }
+    }
+    out
+}
+
+fn is_convex(q: &[Vec3; 4], n: Vec3) -> bool {
+    (0..4).all(|k| {
+        let a = q[k];
+        let b = q[(k + 1) % 4];
+        let c = q[(k + 2) % 4];
+        (b - a).cross(c - b).dot(n) > 0.0
+    })
+}

@@ -1,0 +1,215 @@
+//! `Shape` directives: triangle and bilinear-patch meshes, brought to world
+//! space with pbrt's orientation rules baked in.
+
+use glam::{DMat4, DVec3, Vec2, Vec3};
+
+use super::params::{PType, Param, ParamList};
+use super::{transform, Loc, Result};
+use crate::geometry::TriangleMesh;
+
+/// Object-space mesh data, validated.
+struct RawMesh {
+    p: Vec<DVec3>,
+    n: Vec<DVec3>,
+    uv: Vec<Vec2>,
+    tris: Vec<[u32; 3]>,
+}
+
+/// Converts a `Shape`; `None` when it has no geometry (with a warning).
+pub(super) fn make_mesh(
+    ty: &str,
+    p: &ParamList,
+    ctm: &DMat4,
+    reverse_orientation: bool,
+    loc: &Loc,
+    warnings: &mut Vec<String>,
+) -> Result<Option<TriangleMesh>> {
+    let raw = match ty {
+        "trianglemesh" => indexed_mesh(p, 3, loc, warnings)?,
+        "bilinearmesh" => indexed_mesh(p, 4, loc, warnings)?,
+        "plymesh" | "sphere" | "disk" | "cylinder" | "loopsubdiv" | "curve" | "cone" | "paraboloid" | "hyperboloid" => {
+            return Err(loc.error(format!("shape {ty:?} is not supported yet")));
+        }
+        _ => return Err(loc.error(format!("unknown shape {ty:?}"))),
+    };
+    if let Some(q) = p.find("alpha", &[PType::Float, PType::Texture])? {
+        if q.ty == PType::Texture || q.nums() != [1.0] {
+            warnings.push(q.loc.warning("\"alpha\" is not supported; the shape is opaque"));
+        }
+    }
+    p.ignore(&["S", "faceIndices"]);
+    if let Some((_, l)) = p.string_opt("emissionfilename")? {
+        warnings.push(l.warning("\"emissionfilename\" is not supported; ignored"));
+    }
+    match raw {
+        Some(raw) => to_world(raw, ty, ctm, reverse_orientation, loc, warnings),
+        None => Ok(None),
+    }
+}
+
+fn triples(q: &Param) -> Vec<DVec3> {
+    q.nums().chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect()
+}
+
+/// Reads `P`, `indices` (`per` per face: 3 triangles, 4 bilinear patches),
+/// `N` and `uv`, checks them, and splits faces into triangles.
+fn indexed_mesh(p: &ParamList, per: usize, loc: &Loc, warnings: &mut Vec<String>) -> Result<Option<RawMesh>> {
+    let what = if per == 3 { "trianglemesh" } else { "bilinearmesh" };
+    let positions = p.nums("P", PType::Point3)?.map(triples).unwrap_or_default();
+    let indices = p.find("indices", &[PType::Integer])?;
+    let normals = p.nums("N", PType::Normal)?;
+    let uvs = p.nums("uv", PType::Point2)?;
+    let nv = positions.len();
+    if nv == 0 {
+        warnings.push(loc.warning(format!("{what} has no vertices (\"P\"); skipped")));
+        return Ok(None);
+    }
+    let idx: Vec<u32> = match indices {
+        None if nv == per => (0..per as u32).collect(),
+        None => {
+            return Err(loc.error(format!("{what} needs \"indices\" unless it has exactly {per} vertices ({nv} given)")))
+        }
+        Some(q) => {
+            let ints = q.ints();
+            if ints.len() % per != 0 {
+                return Err(q.loc.error(format!("\"indices\" has {} values, not a multiple of {per}", ints.len())));
+            }
+            let mut out = Vec::with_capacity(ints.len());
+            for &i in ints {
+                match u32::try_from(i) {
+                    Ok(u) if (u as usize) < nv => out.push(u),
+                    _ => {
+                        return Err(q.loc.error(format!(
+                            "vertex index {i} in \"indices\" is out of range ({nv} vertices in \"P\")"
+                        )))
+                    }
+                }
+            }
+            out
+        }
+    };
+    let n = match normals {
+        None => Vec::new(),
+        Some(q) => {
+            let n = triples(q);
+            if n.len() != nv {
+                return Err(q.loc.error(format!("\"N\" has {} normals but \"P\" has {nv} vertices", n.len())));
+            }
+            n
+        }
+    };
+    let uv = match uvs {
+        None => Vec::new(),
+        Some(q) => {
+            let uv: Vec<Vec2> = q.nums().chunks_exact(2).map(|c| Vec2::new(c[0] as f32, c[1] as f32)).collect();
+            if uv.len() != nv {
+                return Err(q.loc.error(format!("\"uv\" has {} values but \"P\" has {nv} vertices", uv.len())));
+            }
+            uv
+        }
+    };
+    let mut tris = Vec::with_capacity(idx.len() / per * (per - 2));
+    let mut non_planar = 0usize;
+    for f in idx.chunks_exact(per) {
+        match *f {
+            [a, b, c] => tris.push([a, b, c]),
+            // Bilinear patch p00 p10 p01 p11: pbrt's normal is
+            // (p10 - p00) × (p01 - p00); both triangles keep it.
+            [p00, p10, p01, p11] => {
+                if !is_planar(&positions, [p00, p10, p01, p11]) {
+                    non_planar += 1;
+                }
+                tris.push([p00, p10, p11]);
+                tris.push([p00, p11, p01]);
+            }
+            _ => {}
+        }
+    }
+    if non_planar > 0 {
+        warnings.push(loc.warning(format!(
+            "bilinearmesh has {non_planar} non-planar patch(es); each is approximated by two triangles"
+        )));
+    }
+    if tris.is_empty() {
+        warnings.push(loc.warning(format!("{what} has no faces; skipped")));
+        return Ok(None);
+    }
+    Ok(Some(RawMesh { p: positions, n, uv, tris }))
+}
+
+/// True when the fourth corner lies (nearly) in the plane of the other three.
+fn is_planar(p: &[DVec3], idx: [u32; 4]) -> bool {
+    let get = |i: u32| p.get(i as usize).copied().unwrap_or(DVec3::ZERO);
+    let [p00, p10, p01, p11] = idx.map(get);
+    let n = (p10 - p00).cross(p01 - p00);
+    let size = (p10 - p00).length().max((p01 - p00).length()).max((p11 - p00).length());
+    if n.length() == 0.0 || !n.is_finite() {
+        return true; // degenerate; the triangles say so
+    }
+    (p11 - p00).dot(n.normalize()).abs() <= 1e-6 * size
+}
+
+/// Transforms to world space, bakes in the orientation and drops degenerate triangles.
+fn to_world(
+    raw: RawMesh,
+    what: &str,
+    ctm: &DMat4,
+    reverse_orientation: bool,
+    loc: &Loc,
+    warnings: &mut Vec<String>,
+) -> Result<Option<TriangleMesh>> {
+    let positions: Vec<Vec3> = raw.p.iter().map(|&q| transform::point(ctm, q).as_vec3()).collect();
+    if positions.iter().any(|v| !v.is_finite()) {
+        return Err(loc.error("vertex positions are not finite after transformation"));
+    }
+    let mut normals = Vec::new();
+    if !raw.n.is_empty() {
+        let m = transform::normal_matrix(ctm)
+            .ok_or_else(|| loc.error("the shape's transform is singular, so its normals cannot be transformed"))?;
+        // pbrt-v4 negates shading normals under ReverseOrientation.
+        let sign = if reverse_orientation { -1.0 } else { 1.0 };
+        normals = raw
+            .n
+            .iter()
+            .map(|&n| {
+                let v = (m * n * sign).as_vec3();
+                let len = v.length();
+                if len > 0.0 && len.is_finite() {
+                    v / len
+                } else {
+                    Vec3::ZERO
+                }
+            })
+            .collect();
+        if normals.contains(&Vec3::ZERO) {
+            warnings.push(loc.warning("\"N\" has zero-length normals; the mesh's normals are dropped"));
+            normals.clear();
+        }
+    }
+    // Without shading normals the winding decides the front: pbrt flips the
+    // geometric normal when ReverseOrientation XOR the transform swaps handedness.
+    let flip = normals.is_empty() && (reverse_orientation ^ transform::swaps_handedness(ctm));
+    let mut indices = Vec::with_capacity(raw.tris.len());
+    let mut degenerate = 0usize;
+    for [a, b, c] in raw.tris {
+        let tri = if flip { [a, c, b] } else { [a, b, c] };
+        let corner = |i: u32| positions.get(i as usize).copied();
+        let (Some(pa), Some(pb), Some(pc)) = (corner(tri[0]), corner(tri[1]), corner(tri[2])) else {
+            degenerate += 1;
+            continue;
+        };
+        if (pb - pa).cross(pc - pa).length_squared() > 0.0 {
+            indices.push(tri);
+        } else {
+            degenerate += 1;
+        }
+    }
+    if degenerate > 0 {
+        warnings.push(loc.warning(format!("{what}: dropped {degenerate} degenerate (zero-area) triangle(s)")));
+    }
+    if indices.is_empty() {
+        warnings.push(loc.warning(format!("{what} has no triangles left; skipped")));
+        return Ok(None);
+    }
+    Ok(Some(TriangleMesh { positions, normals, uvs: raw.uv, indices }))
+}
