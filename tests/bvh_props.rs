@@ -199,9 +199,16 @@ proptest! {
         prop_assert!(bvh.intersect(&ray, t_max).is_none());
         let (ray, t_max) = spawn_ray_to(p1, n_wall, p0, n_floor);
         prop_assert!(!bvh.occluded(&ray, t_max), "wall -> floor occluded: p1 = {}, p0 = {}", p1, p0);
-        // Toward a point light inside the room.
+        // Toward a point light inside the room. With no normal at the light
+        // end nothing tells where the other face is, so a point on (within
+        // rounding of) the corner edge may start behind it: only points well
+        // off the edge, relative to the float spacing of the scene, are tested.
+        let ulp = (shift.abs().max_element() + 2.0 * l) * f32::EPSILON;
         let lp = xf(Vec3::new(light.0, light.1, light.2));
-        for (p, n) in [(p0, n_floor), (p1, n_wall)] {
+        for (p, n, c) in [(p0, n_floor, f.1), (p1, n_wall, w.1)] {
+            if c.min(light.0).min(light.1) * l < 1e3 * ulp {
+                continue;
+            }
             let (ray, t_max) = spawn_ray_to(p, n, lp, Vec3::ZERO);
             prop_assert!(!bvh.occluded(&ray, t_max), "toward light occluded: p = {}", p);
         }

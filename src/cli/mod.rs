@@ -4,7 +4,9 @@ mod compare;
 mod convert;
 mod merge;
 mod progress;
+// RADIOSITY-PENDING mod radiosity;
 mod render;
+// RADIOSITY-PENDING mod view_factor;
 
 use clap::{Parser, Subcommand};
 

@@ -77,7 +77,7 @@ pub struct RenderArgs {
     pub quiet: bool,
 }
 
-fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, got \"{s}\""))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("bad width in \"{s}\""))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("bad height in \"{s}\""))?;

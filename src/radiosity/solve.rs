@@ -244,11 +244,17 @@ pub struct SparseRows {
 impl SparseRows {
     /// Stores every row of `source` (rows computed in parallel).
     pub fn from_source(source: &dyn RowSource) -> SparseRows {
+        Self::from_source_with_progress(source, &|_| {})
+    }
+
+    /// Like [`SparseRows::from_source`], calling `progress(k)` as rows finish.
+    pub fn from_source_with_progress(source: &dyn RowSource, progress: &(dyn Fn(u64) + Sync)) -> SparseRows {
         use rayon::prelude::*;
         let rows: Vec<Vec<(u32, f32)>> = (0..source.len())
             .into_par_iter()
             .map_init(Vec::new, |buf, i| {
                 source.row(i, buf);
+                progress(1);
                 buf.clone()
             })
             .collect();

@@ -38,11 +38,20 @@ impl Token {
     /// A short description of the token for "found ..." messages.
     pub fn describe(&self) -> String {
         match &self.tok {
-            Tok::Word(w) => format!("{w:?}"),
-            Tok::Str(s) => format!("string {s:?}"),
+            Tok::Word(w) => format!("{:?}", short(w)),
+            Tok::Str(s) => format!("string {:?}", short(s)),
             Tok::Open => "\"[\"".to_string(),
             Tok::Close => "\"]\"".to_string(),
         }
+    }
+}
+
+/// `s`, cut to a length that fits in a message.
+pub(crate) fn short(s: &str) -> std::borrow::Cow<'_, str> {
+    const MAX: usize = 40;
+    match s.char_indices().nth(MAX) {
+        None => s.into(),
+        Some((i, _)) => format!("{}...", s.get(..i).unwrap_or_default()).into(),
     }
 }
 
@@ -256,6 +265,12 @@ mod tests {
         assert_eq!(err("\"ab\ncd\""), "t:1:1: unterminated string");
         assert_eq!(err("x \"a\\qb\""), "t:1:5: unknown escape sequence \"\\q\" in string");
         assert_eq!(err("\"a\\"), "t:1:1: unterminated string");
+    }
+
+    #[test]
+    fn long_tokens_are_shortened_in_messages() {
+        let t = Token { tok: Tok::Word("x".repeat(100)), line: 1, col: 1 };
+        assert_eq!(t.describe(), format!("\"{}...\"", "x".repeat(40)));
     }
 
     #[test]

@@ -99,7 +99,9 @@ pub(super) fn make_material(
         | "measured"
         | "subsurface"
         | "hair"
-        | "interface" => {
+        | "interface"
+        | "none"
+        | "" => {
             return Err(loc.error(format!("material {ty:?} is not supported yet")));
         }
         _ => return Err(loc.error(format!("unknown material {ty:?}"))),

@@ -57,8 +57,11 @@ impl Loc {
     }
 }
 
-/// Loads a pbrt-v4 scene file. `Include`/`Import` paths are resolved against
-/// the directory of the file that names them.
+/// Loads a pbrt-v4 scene file.
+///
+/// Relative `Include`/`Import` file names are resolved against the directory
+/// of the file that names them, falling back to the top-level file's
+/// directory (where pbrt itself looks) when that does not exist.
 pub fn load(path: &Path) -> std::result::Result<Scene, SceneError> {
     let name = one_line(&path.display().to_string());
     let bytes = parser::read_file(path).map_err(|reason| SceneError::Io { path: name.clone(), message: reason })?;
@@ -66,8 +69,9 @@ pub fn load(path: &Path) -> std::result::Result<Scene, SceneError> {
     load_bytes(&bytes, &name, dir)
 }
 
-/// Loads a pbrt-v4 scene from a string; `name` is the file name used in
-/// messages and `base_dir` the directory relative `Include`s resolve against.
+/// Loads a pbrt-v4 scene from a string, like [`load`]; `name` is the file
+/// name used in messages and `base_dir` plays the role of the file's
+/// directory for relative `Include`/`Import` names.
 pub fn load_str(source: &str, name: &str, base_dir: &Path) -> std::result::Result<Scene, SceneError> {
     load_bytes(source.as_bytes(), name, base_dir)
 }

@@ -552,6 +552,21 @@ mod tests {
     }
 
     #[test]
+    fn numbers_parse_like_pbrt() {
+        for (w, v) in
+            [(".5", 0.5), ("5.", 5.0), ("+.5", 0.5), ("-1e-3", -1e-3), ("1E3", 1e3), ("-0", 0.0), ("007", 7.0)]
+        {
+            assert_eq!(parse_number(w), Some(Ok(v)), "{w}");
+        }
+        for w in ["1e", "e5", "--1", "0x10", "1.2.3", ".", "+", "true", "1,5"] {
+            assert_eq!(parse_number(w), None, "{w}");
+        }
+        for w in ["nan", "NaN", "inf", "-Inf", "+infinity", "1e400", "-3.5e38"] {
+            assert_eq!(parse_number(w), Some(Err(())), "{w}");
+        }
+    }
+
+    #[test]
     fn lookup_rules() {
         let attrs = parse("\"float a\" 1 \"float b\" 2").unwrap();
         let own = parse("\"float a\" 3 \"float a\" 4 \"integer n\" [1 2] \"float z\" 0").unwrap();

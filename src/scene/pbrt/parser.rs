@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use super::build::{Builder, Which};
-use super::lexer::{Lexer, Tok, Token};
+use super::lexer::{short, Lexer, Tok, Token};
 use super::params::{parse_number, parse_params};
 use super::transform;
 use super::{Loc, Result};
@@ -103,10 +103,12 @@ impl Parser<'_> {
             let loc = lex.loc(&t);
             match t.tok {
                 Tok::Word(w) if parse_number(&w).is_some() => {
-                    return Err(loc.error(format!("unexpected number {w}: expected a directive")))
+                    return Err(loc.error(format!("unexpected number {}: expected a directive", short(&w))))
                 }
                 Tok::Word(w) => self.directive(&mut lex, &w, loc, dir, depth)?,
-                Tok::Str(s) => return Err(loc.error(format!("unexpected string {s:?}: expected a directive"))),
+                Tok::Str(s) => {
+                    return Err(loc.error(format!("unexpected string {:?}: expected a directive", short(&s))))
+                }
                 Tok::Open | Tok::Close => {
                     return Err(loc.error(format!("unexpected {}: expected a directive", t.describe())))
                 }
@@ -254,7 +256,7 @@ impl Parser<'_> {
                 Ok(())
             }
             "Include" | "Import" => self.include(lex, name, loc, dir, depth),
-            _ => Err(loc.error(format!("unknown directive {name:?}"))),
+            _ => Err(loc.error(format!("unknown directive {:?}", short(name)))),
         }
     }
 

@@ -1,0 +1,175 @@
+//! BVH build time and single-threaded ray throughput on two scenes:
+//! the Cornell box (32 triangles) and a displaced sphere of 1 046 528
+//! triangles. Ray queries are timed per batch of 100k rays
+//! (`Throughput::Elements`, so criterion reports rays/s).
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, SamplingMode, Throughput};
+use eclat::accel::Bvh;
+use eclat::geometry::Ray;
+use eclat::math::Vec3;
+use std::hint::black_box;
+use std::time::Duration;
+
+const RAYS: usize = 100_000;
+
+/// The Cornell box (original measurements, units of mm): five walls, the
+/// light and the two blocks, as quads split in two.
+fn cornell_box() -> Vec<[Vec3; 3]> {
+    let quads: [[[f32; 3]; 4]; 18] = [
+        // floor, ceiling, back, right, left
+        [[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]],
+        [[556.0, 548.8, 0.0], [556.0, 548.8, 559.2], [0.0, 548.8, 559.2], [0.0, 548.8, 0.0]],
+        [[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]],
+        [[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]],
+        [[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]],
+        // light
+        [[343.0, 548.7, 227.0], [343.0, 548.7, 332.0], [213.0, 548.7, 332.0], [213.0, 548.7, 227.0]],
+        // short block
+        [[130.0, 165.0, 65.0], [82.0, 165.0, 225.0], [240.0, 165.0, 272.0], [290.0, 165.0, 114.0]],
+        [[290.0, 0.0, 114.0], [290.0, 165.0, 114.0], [240.0, 165.0, 272.0], [240.0, 0.0, 272.0]],
+        [[130.0, 0.0, 65.0], [130.0, 165.0, 65.0], [290.0, 165.0, 114.0], [290.0, 0.0, 114.0]],
+        [[82.0, 0.0, 225.0], [82.0, 165.0, 225.0], [130.0, 165.0, 65.0], [130.0, 0.0, 65.0]],
+        [[240.0, 0.0, 272.0], [240.0, 165.0, 272.0], [82.0, 165.0, 225.0], [82.0, 0.0, 225.0]],
+        // tall block
+        [[423.0, 330.0, 247.0], [265.0, 330.0, 296.0], [314.0, 330.0, 456.0], [472.0, 330.0, 406.0]],
+        [[423.0, 0.0, 247.0], [423.0, 330.0, 247.0], [472.0, 330.0, 406.0], [472.0, 0.0, 406.0]],
+        [[472.0, 0.0, 406.0], [472.0, 330.0, 406.0], [314.0, 330.0, 456.0], [314.0, 0.0, 456.0]],
+        [[314.0, 0.0, 456.0], [314.0, 330.0, 456.0], [265.0, 330.0, 296.0], [265.0, 0.0, 296.0]],
+        [[265.0, 0.0, 296.0], [265.0, 330.0, 296.0], [423.0, 330.0, 247.0], [423.0, 0.0, 247.0]],
+        // block bottoms and the open front, closed so rays from inside always hit
+        [[130.0, 0.0, 65.0], [82.0, 0.0, 225.0], [240.0, 0.0, 272.0], [290.0, 0.0, 114.0]],
+        [[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [556.0, 548.8, 0.0]],
+    ];
+    let mut tris = Vec::new();
+    for q in quads {
+        let q = q.map(Vec3::from);
+        tris.push([q[0], q[1], q[2]]);
+        tris.push([q[0], q[2], q[3]]);
+    }
+    tris
+}
+
+/// A UV sphere of radius ~1 with a bumpy radial displacement:
+/// `2 nu (nv - 1)` triangles (1 046 528 for 1024 x 512).
+fn displaced_sphere(nu: usize, nv: usize) -> Vec<[Vec3; 3]> {
+    let vert = |i: usize, j: usize| {
+        let th = std::f32::consts::PI * j as f32 / nv as f32;
+        let ph = std::f32::consts::TAU * (i % nu) as f32 / nu as f32;
+        let r = 1.0 + 0.05 * (17.0 * ph).sin() * (13.0 * th).sin() + 0.01 * (91.0 * ph + 57.0 * th).sin();
+        r * Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+    };
+    let mut tris = Vec::with_capacity(2 * nu * nv);
+    for j in 0..nv {
+        for i in 0..nu {
+            if j != 0 {
+                tris.push([vert(i, j), vert(i, j + 1), vert(i + 1, j)]);
+            }
+            if j != nv - 1 {
+                tris.push([vert(i + 1, j), vert(i, j + 1), vert(i + 1, j + 1)]);
+            }
+        }
+    }
+    tris
+}
+
+/// xorshift64* in `[0, 1)`.
+struct Rng(u64);
+
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn dir(&mut self) -> Vec3 {
+        loop {
+            let v = Vec3::new(self.f(), self.f(), self.f()) * 2.0 - Vec3::ONE;
+            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+}
+
+/// Rays from random points inside the box in random directions.
+fn box_rays() -> Vec<Ray> {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    (0..RAYS)
+        .map(|_| {
+            let o = Vec3::new(20.0 + 510.0 * rng.f(), 10.0 + 530.0 * rng.f(), 10.0 + 540.0 * rng.f());
+            Ray::new(o, rng.dir())
+        })
+        .collect()
+}
+
+/// Rays from a sphere of radius 3 toward random points within radius 1.2
+/// of the centre (most hit the displaced sphere).
+fn sphere_rays() -> Vec<Ray> {
+    let mut rng = Rng(0xD1B5_4A32_D192_ED03);
+    (0..RAYS)
+        .map(|_| {
+            let o = rng.dir() * 3.0;
+            let target = rng.dir() * 1.2 * rng.f().cbrt();
+            Ray::new(o, (target - o).normalize())
+        })
+        .collect()
+}
+
+fn report(name: &str, tris: &[[Vec3; 3]], bvh: &Bvh) {
+    eprintln!(
+        "{name}: {} triangles, {} nodes, {} bytes ({:.1} bytes/triangle)",
+        tris.len(),
+        bvh.node_count(),
+        bvh.memory_bytes(),
+        bvh.memory_bytes() as f64 / tris.len() as f64
+    );
+}
+
+fn bench_bvh(c: &mut Criterion) {
+    let scenes = [("cornell", cornell_box(), box_rays()), ("sphere_1m", displaced_sphere(1024, 512), sphere_rays())];
+    for (name, tris, rays) in &scenes {
+        let bvh = Bvh::build(tris);
+        report(name, tris, &bvh);
+
+        let mut g = c.benchmark_group(format!("bvh_build/{name}"));
+        g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
+        g.sampling_mode(if tris.len() > 1000 { SamplingMode::Flat } else { SamplingMode::Auto });
+        g.throughput(Throughput::Elements(tris.len() as u64));
+        g.bench_function("build (triangles)", |b| {
+            b.iter_batched(|| (), |_| Bvh::build(black_box(tris)), BatchSize::PerIteration)
+        });
+        g.finish();
+
+        let mut g = c.benchmark_group(format!("bvh_trace/{name}"));
+        g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+        g.throughput(Throughput::Elements(rays.len() as u64));
+        g.bench_function("closest_hit (rays)", |b| {
+            b.iter(|| {
+                let mut hits = 0u32;
+                for r in rays {
+                    hits += bvh.intersect(black_box(r), f32::INFINITY).is_some() as u32;
+                }
+                hits
+            })
+        });
+        g.bench_function("any_hit (rays)", |b| {
+            b.iter(|| {
+                let mut hits = 0u32;
+                for r in rays {
+                    // Shadow-style segments: length 2 for the sphere (about
+                    // half reach the surface), 400 in the box.
+                    let t_max = if tris.len() > 1000 { 2.0 } else { 400.0 };
+                    hits += bvh.occluded(black_box(r), t_max) as u32;
+                }
+                hits
+            })
+        });
+        g.finish();
+        let hit = rays.iter().filter(|r| bvh.intersect(r, f32::INFINITY).is_some()).count();
+        eprintln!("{name}: {:.1}% of the rays hit", 100.0 * hit as f64 / rays.len() as f64);
+    }
+}
+
+criterion_group!(benches, bench_bvh);
+criterion_main!(benches);
