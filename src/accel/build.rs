@@ -2,7 +2,8 @@
 //!
 //! Recursive top-down build over an array of primitive references that is
 //! partitioned in place. Each node bins the reference centroids into [`BINS`]
-//! buckets on all three axes and evaluates the SAH at every bucket boundary.
+//! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
+//! axes and evaluates the SAH at every bucket boundary.
 //! Subtrees of at least [`PAR_SPLIT`] references are built with `rayon::join`
 //! (the right one into its own node vector, appended afterwards), and the
 //! binning of large nodes is a parallel reduction of exact min/max/count
@@ -14,7 +15,9 @@ use super::{Node, MAX_LEAF, STACK_SIZE};
 use crate::geometry::Aabb;
 use crate::math::Vec3;
 
-/// Buckets per axis.
+/// Buckets per axis for large nodes; small nodes use fewer (see
+/// [`choose_split`]), which is cheaper and loses nothing when there are
+/// fewer references than buckets.
 const BINS: usize = 32;
 /// SAH cost of visiting a node, relative to one triangle test.
 const C_TRAV: f32 = 1.0;
@@ -28,7 +31,9 @@ const PAR_BIN: usize = 32 * 1024;
 pub(super) const MAX_DEPTH: usize = STACK_SIZE - 4;
 
 /// A primitive reference: bounds and the index into the compacted input.
+/// Padded to 32 bytes so partition swaps are two aligned 16-byte moves.
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
 struct Ref {
     min: Vec3,
     max: Vec3,
@@ -52,14 +57,13 @@ struct Bin {
 
 const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, count: 0 };
 
-type Bins = [[Bin; BINS]; 3];
 
 /// How a node is split.
 enum Split {
     /// Make a leaf.
     Leaf,
-    /// SAH split: references whose bucket on `axis` is `< bin` go left.
-    Sah { axis: usize, bin: usize },
+    /// SAH split: references whose bucket (of `nb`) on `axis` is `< bin` go left.
+    Sah { axis: usize, bin: usize, nb: usize },
     /// Object median on `axis` (depth limit, or SAH found no split).
     Median { axis: usize },
 }
@@ -70,18 +74,31 @@ enum Split {
 struct Binner {
     origin: Vec3,
     scale: Vec3,
+    last: usize,
 }
 
 impl Binner {
-    fn new(cb: &Aabb) -> Binner {
+    /// `nb` buckets over the centroid bounds `cb`.
+    fn new(cb: &Aabb, nb: usize) -> Binner {
         let ext = cb.diagonal();
-        let s = |e: f32| if e > 0.0 && e.is_finite() { BINS as f32 / e } else { 0.0 };
-        Binner { origin: cb.min, scale: Vec3::new(s(ext.x), s(ext.y), s(ext.z)) }
+        let s = |e: f32| if e > 0.0 && e.is_finite() { nb as f32 / e } else { 0.0 };
+        Binner { origin: cb.min, scale: Vec3::new(s(ext.x), s(ext.y), s(ext.z)), last: nb - 1 }
     }
     #[inline(always)]
     fn bin(&self, c: Vec3, axis: usize) -> usize {
         // `as usize` saturates (negative and NaN give 0).
-        (((c[axis] - self.origin[axis]) * self.scale[axis]) as usize).min(BINS - 1)
+        (((c[axis] - self.origin[axis]) * self.scale[axis]) as usize).min(self.last)
+    }
+}
+
+/// Bucket count for a node of `n` references.
+fn bin_count(n: usize) -> usize {
+    if n <= 8 {
+        8
+    } else if n <= 24 {
+        16
+    } else {
+        BINS
     }
 }
 
@@ -115,7 +132,7 @@ fn padded(b: &Aabb) -> ([f32; 3], [f32; 3]) {
 
 fn leaf_node(b: &Aabb, first: usize, count: usize) -> Node {
     let (min, max) = padded(b);
-    Node { min, offset: first as u32, max, meta: (count as u32) << 2 }
+    Node::new(min, max, first as u32, (count as u32) << 2)
 }
 
 /// Builds the subtree over `refs` (which start at `first` in the global
@@ -129,8 +146,8 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, nodes: &mut Vec<Node>
     let split = choose_split(refs, &bounds, &cbounds, depth);
     let (axis, mid) = match split {
         Split::Leaf => return bounds,
-        Split::Sah { axis, bin } => {
-            let binner = Binner::new(&cbounds);
+        Split::Sah { axis, bin, nb } => {
+            let binner = Binner::new(&cbounds, nb);
             (axis, partition(refs, |r| binner.bin(r.centroid(), axis) < bin))
         }
         Split::Median { axis } => {
@@ -151,7 +168,7 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, nodes: &mut Vec<Node>
         let base = nodes.len();
         nodes.extend(right_nodes.into_iter().map(|mut nd| {
             if nd.count() == 0 {
-                nd.offset += base as u32;
+                nd.set_offset(nd.offset() + base as u32);
             }
             nd
         }));
@@ -163,7 +180,7 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, nodes: &mut Vec<Node>
         base
     };
     let (min, max) = padded(&bounds);
-    nodes[me] = Node { min, offset: second as u32, max, meta: axis as u32 };
+    nodes[me] = Node::new(min, max, second as u32, axis as u32);
     bounds
 }
 
@@ -187,10 +204,10 @@ fn node_bounds(refs: &[Ref]) -> (Aabb, Aabb) {
     }
 }
 
-/// Bins the references on all three axes.
-fn bin_refs(refs: &[Ref], binner: &Binner) -> Bins {
+/// Bins the references on all three axes into `NB` buckets.
+fn bin_refs<const NB: usize>(refs: &[Ref], binner: &Binner) -> [[Bin; NB]; 3] {
     let seq = |rs: &[Ref]| {
-        let mut bins = [[EMPTY_BIN; BINS]; 3];
+        let mut bins = [[EMPTY_BIN; NB]; 3];
         for r in rs {
             let c = r.centroid();
             for (axis, axis_bins) in bins.iter_mut().enumerate() {
@@ -204,7 +221,7 @@ fn bin_refs(refs: &[Ref], binner: &Binner) -> Bins {
     };
     if refs.len() >= PAR_BIN {
         refs.par_chunks(PAR_BIN).map(seq).reduce(
-            || [[EMPTY_BIN; BINS]; 3],
+            || [[EMPTY_BIN; NB]; 3],
             |mut a, b| {
                 for (aa, ba) in a.iter_mut().zip(b.iter()) {
                     for (x, y) in aa.iter_mut().zip(ba.iter()) {
@@ -218,6 +235,41 @@ fn bin_refs(refs: &[Ref], binner: &Binner) -> Bins {
     } else {
         seq(refs)
     }
+}
+
+/// Best SAH bucket boundary over the three axes with `NB` buckets:
+/// `(area-weighted cost, axis, bin)`, or `None` when no boundary has
+/// references on both sides.
+fn best_bucket_split<const NB: usize>(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)> {
+    let n = refs.len();
+    let bins = bin_refs::<NB>(refs, binner);
+    let mut best: Option<(f32, usize, usize)> = None;
+    for (axis, axis_bins) in bins.iter().enumerate() {
+        if binner.scale[axis] == 0.0 {
+            continue;
+        }
+        // Right-to-left sweep: cost contribution of the upper side at each boundary.
+        let mut right_cost = [0.0f32; NB];
+        let (mut rb, mut rn) = (Aabb::EMPTY, 0u32);
+        for i in (1..NB).rev() {
+            rb = rb.union(&axis_bins[i].bounds);
+            rn += axis_bins[i].count;
+            right_cost[i] = rb.surface_area() * rn as f32;
+        }
+        let (mut lb, mut ln) = (Aabb::EMPTY, 0u32);
+        for i in 1..NB {
+            lb = lb.union(&axis_bins[i - 1].bounds);
+            ln += axis_bins[i - 1].count;
+            if ln == 0 || ln as usize == n {
+                continue;
+            }
+            let cost = lb.surface_area() * ln as f32 + right_cost[i];
+            if best.is_none_or(|(c, ..)| cost < c) {
+                best = Some((cost, axis, i));
+            }
+        }
+    }
+    best
 }
 
 /// `ceil(log2(n))`, the depth a median split needs to reach single references.
@@ -243,38 +295,17 @@ fn choose_split(refs: &[Ref], bounds: &Aabb, cbounds: &Aabb, depth: usize) -> Sp
     if depth + ceil_log2(n) + 1 >= MAX_DEPTH {
         return if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
     }
-    let binner = Binner::new(cbounds);
+    let nb = bin_count(n);
+    let binner = Binner::new(cbounds, nb);
     if binner.scale == Vec3::ZERO {
         // All centroids coincide (or the extent is not finite).
         return if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
     }
-    let bins = bin_refs(refs, &binner);
-    let mut best: Option<(f32, usize, usize)> = None;
-    for (axis, axis_bins) in bins.iter().enumerate() {
-        if binner.scale[axis] == 0.0 {
-            continue;
-        }
-        // Right-to-left sweep: cost contribution of the upper side at each boundary.
-        let mut right_cost = [0.0f32; BINS];
-        let (mut rb, mut rn) = (Aabb::EMPTY, 0u32);
-        for i in (1..BINS).rev() {
-            rb = rb.union(&axis_bins[i].bounds);
-            rn += axis_bins[i].count;
-            right_cost[i] = rb.surface_area() * rn as f32;
-        }
-        let (mut lb, mut ln) = (Aabb::EMPTY, 0u32);
-        for i in 1..BINS {
-            lb = lb.union(&axis_bins[i - 1].bounds);
-            ln += axis_bins[i - 1].count;
-            if ln == 0 || ln as usize == n {
-                continue;
-            }
-            let cost = lb.surface_area() * ln as f32 + right_cost[i];
-            if best.is_none_or(|(c, ..)| cost < c) {
-                best = Some((cost, axis, i));
-            }
-        }
-    }
+    let best = match nb {
+        8 => best_bucket_split::<8>(refs, &binner),
+        16 => best_bucket_split::<16>(refs, &binner),
+        _ => best_bucket_split::<BINS>(refs, &binner),
+    };
     let area = bounds.surface_area();
     match best {
         Some((cost, axis, bin)) => {
@@ -283,7 +314,7 @@ fn choose_split(refs: &[Ref], bounds: &Aabb, cbounds: &Aabb, depth: usize) -> Sp
             if n <= MAX_LEAF && leaf_cost <= split_cost {
                 Split::Leaf
             } else {
-                Split::Sah { axis, bin }
+                Split::Sah { axis, bin, nb }
             }
         }
         None if n <= MAX_LEAF => Split::Leaf,
@@ -291,17 +322,22 @@ fn choose_split(refs: &[Ref], bounds: &Aabb, cbounds: &Aabb, depth: usize) -> Sp
     }
 }
 
-/// In-place partition; returns the number of elements satisfying `pred`
-/// (moved to the front). Deterministic.
+/// In-place partition (Hoare); returns the number of elements satisfying
+/// `pred`, which are moved to the front. Deterministic.
 fn partition(refs: &mut [Ref], pred: impl Fn(&Ref) -> bool) -> usize {
     let (mut i, mut j) = (0, refs.len());
-    while i < j {
-        if pred(&refs[i]) {
+    loop {
+        while i < j && pred(&refs[i]) {
             i += 1;
-        } else {
-            j -= 1;
-            refs.swap(i, j);
         }
+        while i < j && !pred(&refs[j - 1]) {
+            j -= 1;
+        }
+        if i >= j {
+            return i;
+        }
+        refs.swap(i, j - 1);
+        i += 1;
+        j -= 1;
     }
-    i
 }

@@ -24,7 +24,7 @@ use std::fmt;
 
 use crate::geometry::intersect::WatertightRay;
 use crate::geometry::{Aabb, Ray};
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec4};
 
 /// Largest number of triangles in a leaf.
 pub const MAX_LEAF: usize = 8;
@@ -38,34 +38,62 @@ const STACK_SIZE: usize = 64;
 /// watertight triangle test at shared edges.
 const SLAB_SCALE: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5) + 4.0 * f32::EPSILON;
 
-/// A flattened BVH node: 32 bytes.
+/// A flattened BVH node: 32 bytes, 32-byte aligned (never straddles a cache
+/// line), loaded as two SIMD registers.
 ///
+/// `lo.xyz` / `hi.xyz` are the box corners, padded outward by a few ulps.
+/// `lo.w` holds the bits of `offset`, `hi.w` the bits of `count << 2 | axis`.
 /// Interior: `count == 0`, the first child is the next node, `offset` is the
 /// second child, `axis` the split axis. Leaf: `count` triangles starting at
 /// `offset` in the BVH's triangle arrays.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C)]
+#[repr(C, align(32))]
 pub(crate) struct Node {
-    /// Lower corner (padded outward by a few ulps).
-    min: [f32; 3],
-    /// Second child (interior) or first triangle (leaf).
-    offset: u32,
-    /// Upper corner (padded outward by a few ulps).
-    max: [f32; 3],
-    /// `count << 2 | axis`.
-    meta: u32,
+    lo: Vec4,
+    hi: Vec4,
 }
 
 impl Node {
+    /// Builds a node from padded corners, `offset` and `count << 2 | axis`.
+    fn new(min: [f32; 3], max: [f32; 3], offset: u32, meta: u32) -> Node {
+        // Offsets stay far below 0x7f80_0000, so lane w is a finite float.
+        Node {
+            lo: Vec4::new(min[0], min[1], min[2], f32::from_bits(offset)),
+            hi: Vec4::new(max[0], max[1], max[2], f32::from_bits(meta)),
+        }
+    }
+    /// Second child (interior) or first triangle (leaf).
+    #[inline(always)]
+    fn offset(&self) -> u32 {
+        self.lo.w.to_bits()
+    }
+    #[inline(always)]
+    fn meta(&self) -> u32 {
+        self.hi.w.to_bits()
+    }
     /// Number of triangles (0 for interior nodes).
     #[inline(always)]
     fn count(&self) -> usize {
-        (self.meta >> 2) as usize
+        (self.meta() >> 2) as usize
     }
     /// Split axis of an interior node.
     #[inline(always)]
     fn axis(&self) -> u32 {
-        self.meta & 3
+        self.meta() & 3
+    }
+    /// Sets the offset (second child) of an interior node.
+    fn set_offset(&mut self, offset: u32) {
+        self.lo.w = f32::from_bits(offset);
+    }
+    /// Lower corner.
+    #[cfg(test)]
+    fn min(&self) -> Vec3 {
+        self.lo.truncate()
+    }
+    /// Upper corner.
+    #[cfg(test)]
+    fn max(&self) -> Vec3 {
+        self.hi.truncate()
     }
 }
 
@@ -98,55 +126,46 @@ pub struct Bvh {
 
 /// Per-ray data for the slab test.
 struct RayBoxes {
-    o: Vec3,
-    inv_d: Vec3,
+    /// Origin, `w = 0`.
+    o: Vec4,
+    /// Inverse direction, `w = 0`. Infinite components (zero direction) are
+    /// clamped to `±f32::MAX`, so no `0 * inf = NaN` can arise.
+    inv_d: Vec4,
     /// Bit `a` set when the direction is negative along axis `a`.
     neg: u32,
 }
 
+/// Added to the far distances: `w` lanes (node payload times zero) become +inf.
+const FAR_W: Vec4 = Vec4::new(0.0, 0.0, 0.0, f32::INFINITY);
+
 impl RayBoxes {
     #[inline(always)]
     fn new(ray: &Ray) -> RayBoxes {
-        let inv_d = ray.d.recip();
-        let neg = (inv_d.x < 0.0) as u32 | ((inv_d.y < 0.0) as u32) << 1 | ((inv_d.z < 0.0) as u32) << 2;
-        RayBoxes { o: ray.o, inv_d, neg }
+        let inv = |d: f32| {
+            let i = 1.0 / d;
+            if i.is_finite() {
+                i
+            } else {
+                f32::MAX.copysign(d)
+            }
+        };
+        let d = ray.d;
+        let neg = (d.x < 0.0) as u32 | ((d.y < 0.0) as u32) << 1 | ((d.z < 0.0) as u32) << 2;
+        RayBoxes { o: ray.o.extend(0.0), inv_d: Vec4::new(inv(d.x), inv(d.y), inv(d.z), 0.0), neg }
     }
 
     /// Does the ray overlap the node's box within `[0, t_max]`?
     ///
-    /// Near/far planes are picked by direction sign, so the only NaN source is
-    /// `0 * inf` (ray in a slab plane); the comparisons below ignore NaN,
-    /// which treats that slab as unbounded: conservative.
+    /// With a finite inverse direction and finite bounds no NaN arises, so
+    /// plain SIMD min/max order the slab distances. A zero direction
+    /// component gives `0` for a plane through the origin and `±huge`
+    /// otherwise, which is exactly the inside/outside-the-slab answer.
     #[inline(always)]
     fn hits(&self, n: &Node, t_max: f32) -> bool {
-        let pick = |a: usize, bit: u32| if self.neg & bit != 0 { (n.max[a], n.min[a]) } else { (n.min[a], n.max[a]) };
-        let (nx, fx) = pick(0, 1);
-        let (ny, fy) = pick(1, 2);
-        let (nz, fz) = pick(2, 4);
-        let (o, inv) = (self.o, self.inv_d);
-        let (tnx, tfx) = ((nx - o.x) * inv.x, (fx - o.x) * inv.x);
-        let (tny, tfy) = ((ny - o.y) * inv.y, (fy - o.y) * inv.y);
-        let (tnz, tfz) = ((nz - o.z) * inv.z, (fz - o.z) * inv.z);
-        let mut t0 = 0.0f32;
-        let mut t1 = t_max;
-        if tnx > t0 {
-            t0 = tnx;
-        }
-        if tny > t0 {
-            t0 = tny;
-        }
-        if tnz > t0 {
-            t0 = tnz;
-        }
-        if tfx < t1 {
-            t1 = tfx;
-        }
-        if tfy < t1 {
-            t1 = tfy;
-        }
-        if tfz < t1 {
-            t1 = tfz;
-        }
+        let t_lo = (n.lo - self.o) * self.inv_d;
+        let t_hi = (n.hi - self.o) * self.inv_d;
+        let t0 = t_lo.min(t_hi).max_element().max(0.0);
+        let t1 = (t_lo.max(t_hi) + FAR_W).min_element().min(t_max);
         t0 <= t1 * SLAB_SCALE
     }
 }
@@ -233,7 +252,7 @@ impl Bvh {
             let node = &self.nodes[idx];
             if rb.hits(node, best_t) {
                 let count = node.count();
-                let first = node.offset as usize;
+                let first = node.offset() as usize;
                 if count == 0 {
                     // Nearer child first: the second child holds the upper
                     // side of the split, so go there first for negative d.
@@ -270,7 +289,7 @@ impl Bvh {
             let node = &self.nodes[idx];
             if rb.hits(node, t_max) {
                 let count = node.count();
-                let first = node.offset as usize;
+                let first = node.offset() as usize;
                 if count == 0 {
                     let (near, far) = if rb.neg >> node.axis() & 1 != 0 { (first, idx + 1) } else { (idx + 1, first) };
                     stack[sp] = far as u32;
@@ -290,6 +309,34 @@ impl Bvh {
             sp -= 1;
             idx = stack[sp] as usize;
         }
+    }
+}
+
+impl Bvh {
+    #[doc(hidden)]
+    pub fn tmp_stats(&self, ray: &Ray) -> (usize, usize, usize) {
+        let rb = RayBoxes::new(ray);
+        let wr = WatertightRay::new(ray);
+        let mut best_t = f32::INFINITY;
+        let mut stack = vec![0usize];
+        let (mut nv, mut nt, mut nh) = (0, 0, 0);
+        while let Some(idx) = stack.pop() {
+            let node = &self.nodes[idx];
+            nv += 1;
+            if !rb.hits(node, best_t) { continue; }
+            nh += 1;
+            if node.count() == 0 {
+                let first = node.offset() as usize;
+                let (near, far) = if rb.neg >> node.axis() & 1 != 0 { (first, idx + 1) } else { (idx + 1, first) };
+                stack.push(far); stack.push(near);
+            } else {
+                for tri in &self.tris[node.offset() as usize..node.offset() as usize + node.count()] {
+                    nt += 1;
+                    if let Some((t, ..)) = wr.hit::<2>(best_t, tri[0], tri[1], tri[2]) { if wr.kz == 2 { best_t = t; } }
+                }
+            }
+        }
+        (nv, nh, nt)
     }
 }
 

@@ -70,16 +70,16 @@ fn validate(bvh: &Bvh, input: &[[Vec3; 3]]) -> usize {
         let n = &bvh.nodes[i];
         max_depth = max_depth.max(depth);
         if n.count() == 0 {
-            let (a, b) = (i + 1, n.offset as usize);
+            let (a, b) = (i + 1, n.offset() as usize);
             assert!(a < b && b < bvh.nodes.len(), "children of {i} out of order");
             for c in [a, b] {
                 let cn = &bvh.nodes[c];
-                assert!(contains(n, Vec3::from(cn.min)) && contains(n, Vec3::from(cn.max)));
+                assert!(contains(n, cn.min()) && contains(n, cn.max()));
                 stack.push((c, depth + 1));
             }
         } else {
             assert!(n.count() <= MAX_LEAF);
-            for k in n.offset as usize..n.offset as usize + n.count() {
+            for k in n.offset() as usize..n.offset() as usize + n.count() {
                 assert!(!seen[k], "triangle slot {k} in two leaves");
                 seen[k] = true;
                 assert_eq!(bvh.tris[k], input[bvh.prims[k] as usize]);

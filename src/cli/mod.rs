@@ -4,9 +4,9 @@ mod compare;
 mod convert;
 mod merge;
 mod progress;
-// RADIOSITY-PENDING mod radiosity;
+mod radiosity;
 mod render;
-// RADIOSITY-PENDING mod view_factor;
+mod view_factor;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +28,10 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Compare an image with a reference: per-channel means and relative MSE.
     Compare(compare::CompareArgs),
+    /// Solve diffuse interreflection by radiosity; write image, lit mesh and log.
+    Radiosity(radiosity::RadiosityArgs),
+    /// Shape-to-shape view (configuration) factors with visibility.
+    ViewFactor(view_factor::ViewFactorArgs),
 }
 
 /// A failure with the exit code it maps to.
@@ -63,6 +67,8 @@ pub fn run() -> i32 {
         Command::Merge(a) => merge::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::Radiosity(a) => radiosity::run(a),
+        Command::ViewFactor(a) => view_factor::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -256,7 +256,7 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             let v = vertex_radiance(&mesh, &b);
             let view = match view_cache.take() {
                 Some(mut old) => {
-                    old.update(&b, &v);
+                    old.set_radiance(&b, &v);
                     old
                 }
                 None => SolutionView::new(&mesh, &b, &v),

@@ -4,11 +4,10 @@
 //! "Watertight Ray/Triangle Intersection" (JCGT 2013), in the formulation of
 //! pbrt-v4: the triangle is translated to the ray origin, permuted so that the
 //! dominant ray axis becomes `z`, sheared so the ray becomes `+z`, and the hit
-//! is decided by the signs of three 2D edge functions. The edge functions are
-//! evaluated in `f64`, where the products of `f32` inputs are exact, so their
-//! signs are exact and an edge shared by two triangles gives bit-identical
-//! (negated) values for both: rays through shared edges and vertices never
-//! slip through a closed mesh.
+//! is decided by the signs of three 2D edge functions. An edge shared by two
+//! triangles gives bit-identical (negated) edge values for both, and values
+//! that round to zero are recomputed in `f64` (exact sign): rays through
+//! shared edges and vertices never slip through a closed mesh.
 //!
 //! [`offset_ray_origin`] and [`spawn_ray_to`] move ray origins off the
 //! surface they start on, so secondary rays do not re-hit it ("acne").
@@ -101,14 +100,23 @@ impl WatertightRay {
         let (x0, y0) = (p0.x + self.sx * p0.z, p0.y + self.sy * p0.z);
         let (x1, y1) = (p1.x + self.sx * p1.z, p1.y + self.sy * p1.z);
         let (x2, y2) = (p2.x + self.sx * p2.z, p2.y + self.sy * p2.z);
-        // Edge functions: f32 products are exact in f64, so signs are exact.
-        let (dx0, dy0, dx1, dy1, dx2, dy2) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64, x2 as f64, y2 as f64);
-        let e0 = dx1 * dy2 - dy1 * dx2;
-        let e1 = dx2 * dy0 - dy2 * dx0;
-        let e2 = dx0 * dy1 - dy0 * dx1;
+        // Edge functions. The f32 values of a shared edge are exact negations
+        // for both triangles (commutative products, symmetric rounding); when
+        // one is zero the three are recomputed in f64, where the products of
+        // f32 values are exact, so the sign is exact (Woop et al. §3.3).
+        let mut e0 = x1 * y2 - y1 * x2;
+        let mut e1 = x2 * y0 - y2 * x0;
+        let mut e2 = x0 * y1 - y0 * x1;
+        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+            let (dx0, dy0, dx1, dy1, dx2, dy2) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64, x2 as f64, y2 as f64);
+            e0 = (dx1 * dy2 - dy1 * dx2) as f32;
+            e1 = (dx2 * dy0 - dy2 * dx0) as f32;
+            e2 = (dx0 * dy1 - dy0 * dx1) as f32;
+        }
         if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
             return None;
         }
+        let (e0, e1, e2) = (e0 as f64, e1 as f64, e2 as f64);
         let det = e0 + e1 + e2;
         if det == 0.0 {
             return None;

@@ -148,6 +148,8 @@ impl RadiosityMesh {
     pub fn build(scene: &Scene, subdivision: Subdivision) -> Result<RadiosityMesh, RadiosityError> {
         let mut out = RadiosityMesh::default();
         let mut polys: Vec<(u32, Vec<Vec3>, Vec3, f32, Rgb, Rgb)> = Vec::new();
+        let probe = Probe::new(scene);
+        let (mut flipped, mut doubled) = (0usize, 0usize);
         let mut warned = std::collections::HashSet::new();
         for (si, shape) in scene.shapes.iter().enumerate() {
             let named = scene.materials.get(shape.material).ok_or_else(|| RadiosityError::Invalid {
@@ -166,16 +168,37 @@ impl RadiosityMesh {
             let two_sided = shape.emission.map(|e| e.two_sided).unwrap_or(false) && !emission.is_black();
             let mut degenerate = 0usize;
             for (poly, n, area) in group_polygons(&shape.mesh, &mut degenerate) {
-                if two_sided {
+                // Emitters keep the scene's sidedness; reflectors are oriented
+                // toward the rest of the scene (see `orient`).
+                let sides = if emission.is_black() {
+                    orient(&probe, si as u32, &poly, n)
+                } else if two_sided {
+                    Sides::Both
+                } else {
+                    Sides::Front
+                };
+                if matches!(sides, Sides::Back | Sides::Both) {
                     let mut back = poly.clone();
                     back.reverse();
                     polys.push((si as u32, back, -n, area, rho, emission));
                 }
-                polys.push((si as u32, poly, n, area, rho, emission));
+                if matches!(sides, Sides::Front | Sides::Both) {
+                    polys.push((si as u32, poly, n, area, rho, emission));
+                }
+                match sides {
+                    Sides::Back => flipped += 1,
+                    Sides::Both if emission.is_black() => doubled += 1,
+                    _ => {}
+                }
             }
             if degenerate > 0 {
                 out.warnings.push(format!("{}: skipped {degenerate} zero-area triangles", shape.origin));
             }
+        }
+        if flipped > 0 || doubled > 0 {
+            out.warnings.push(format!(
+                "radiosity elements are one-sided: {flipped} polygons turned to face the scene, {doubled} made two-sided (both sides see other surfaces)"
+            ));
         }
         if polys.is_empty() {
             return Err(RadiosityError::Invalid { message: "scene has no surfaces with positive area".into() });
@@ -401,4 +424,80 @@ fn is_convex(q: &[Vec3; 4], n: Vec3) -> bool {
         let c = q[(k + 2) % 4];
         (b - a).cross(c - b).dot(n) > 0.0
     })
+}
+
+/// Which sides of a reflecting polygon become radiosity patches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sides {
+    Front,
+    Back,
+    Both,
+}
+
+/// Probe rays per polygon side: a K × K stratified set.
+const K: u32 = 6;
+
+/// Ray probe over the scene's triangles, to see what each side of a polygon faces.
+struct Probe {
+    bvh: crate::accel::Bvh,
+    shape_of: Vec<u32>,
+}
+
+impl Probe {
+    fn new(scene: &Scene) -> Probe {
+        let mut tris = Vec::with_capacity(scene.triangle_count());
+        let mut shape_of = Vec::with_capacity(scene.triangle_count());
+        for (si, shape) in scene.shapes.iter().enumerate() {
+            for t in 0..shape.mesh.len() {
+                tris.push(shape.mesh.triangle(t));
+                shape_of.push(si as u32);
+            }
+        }
+        Probe { bvh: crate::accel::Bvh::build(&tris), shape_of }
+    }
+
+    /// Counts (rays that hit anything, rays that hit another shape) out of a
+    /// fixed stratified set leaving `poly` on the side of `n`.
+    fn sees(&self, shape: u32, poly: &[Vec3], n: Vec3) -> (u32, u32) {
+        use crate::geometry::{intersect::offset_ray_origin, Ray};
+        use crate::math::sampling::cosine_hemisphere;
+        let frame = crate::math::Frame::from_normal(n);
+        let (_, c) = polygon_area_centroid(poly);
+        let (mut any, mut other) = (0, 0);
+        for k in 0..K * K {
+            // Origins spread over the polygon (pulled 20 % toward its centre).
+            let corner = poly[(k as usize) % poly.len()];
+            let o = c.lerp(corner, 0.8 * ((k / poly.len() as u32) % 3) as f32 / 2.0);
+            let u = crate::math::Vec2::new(((k % K) as f32 + 0.5) / K as f32, ((k / K) as f32 + 0.5) / K as f32);
+            let d = frame.to_world(cosine_hemisphere(u));
+            let ray = Ray::new(offset_ray_origin(o, n, d), d);
+            if let Some(h) = self.bvh.intersect(&ray, f32::INFINITY) {
+                any += 1;
+                if self.shape_of[h.prim as usize] != shape {
+                    other += 1;
+                }
+            }
+        }
+        (any, other)
+    }
+}
+
+/// Radiosity elements are one-sided, but scene files orient reflectors
+/// arbitrarily (pbrt's diffuse surfaces reflect on both sides; the Cornell
+/// box's walls face outward). Keep the front when it sees the scene; turn the
+/// polygon around when only its back does; keep both sides when the back also
+/// sees *other* shapes (a free-standing panel) — but not when it sees only its
+/// own shape (the inside of a closed box).
+fn orient(probe: &Probe, shape: u32, poly: &[Vec3], n: Vec3) -> Sides {
+    let (front_any, _) = probe.sees(shape, poly, n);
+    let mut back_poly = poly.to_vec();
+    back_poly.reverse();
+    let (back_any, back_other) = probe.sees(shape, &back_poly, -n);
+    match (front_any > 0, back_any > 0) {
+        (false, true) => Sides::Back,
+        // Half the back's rays must reach other shapes: a few grazing hits on a
+        // coplanar neighbour (a box standing on the floor) do not count.
+        (true, true) if 2 * back_other >= K * K => Sides::Both,
+        _ => Sides::Front,
+    }
 }

@@ -6,9 +6,14 @@
 //! [`form_factor`] (three ways), [`solve`] (gathering and shooting), then
 //! display and export.
 
+pub mod form_factor;
 pub mod mesh;
 pub mod solve;
+pub mod interpolate;
+pub mod display;
+pub mod export;
 
+pub use form_factor::{group_factor, point_to_polygon, FormFactorMethod, FormFactors};
 pub use mesh::{Element, Patch, PatchGrid, RadiosityMesh, Subdivision};
 pub use solve::{ConvergenceRecord, RowSource, Solution, SolveOptions, Solver};
 

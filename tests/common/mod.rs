@@ -52,7 +52,10 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
     };
     Scene {
         shapes: vec![shape],
-        materials: vec![NamedMaterial { name: "walls".into(), material: Material::Diffuse { reflectance: Rgb::splat(rho) } }],
+        materials: vec![NamedMaterial {
+            name: "walls".into(),
+            material: Material::Diffuse { reflectance: Rgb::splat(rho) },
+        }],
         camera: CameraDesc { world_from_camera: Mat4::IDENTITY, fov_degrees: 90.0 },
         film: FilmSettings {
             xresolution: res,
