@@ -4,8 +4,6 @@ mod common;
 use common::*;
 use eclat::geometry::Ray;
 use eclat::integrator::{PathIntegrator, RayCounts, World};
-use eclat::math::sampling::uniform_triangle;
-use eclat::math::Vec2;
 use eclat::radiosity::form_factor::{FormFactorMethod, FormFactors};
 use eclat::radiosity::solve::{solve, SparseRows};
 use eclat::radiosity::{RadiosityMesh, SolveOptions, Solver, Subdivision};
@@ -18,7 +16,8 @@ const SOLVERS: [Solver; 4] = [Solver::Jacobi, Solver::GaussSeidel, Solver::South
 fn solve_scene(scene: &Scene, sub: Subdivision, method: FormFactorMethod, solver: Solver, tol: f64) -> (RadiosityMesh, Vec<Rgb>, eclat::radiosity::Solution) {
     let mesh = RadiosityMesh::build(scene, sub).unwrap();
     let ff = FormFactors::new(&mesh, method, 1);
-    let rows = SparseRows::from_source(&ff);
+    let mut rows = SparseRows::from_source(&ff);
+    rows.symmetrize(&mesh.elements.iter().map(|e| e.area).collect::<Vec<_>>());
     let opts = SolveOptions { solver, tolerance: tol, max_iterations: 1_000_000, overrelaxation: 1.0 };
     let sol = solve(&mesh, &rows, &opts, &mut |_, _| {});
     (mesh, sol.radiance.clone(), sol)
@@ -86,11 +85,12 @@ fn floor_emitting_cube_matches_exact_six_by_six_solution() {
     ground.emission = Some(eclat::scene::AreaEmission { radiance: Rgb::splat(1.0), two_sided: false });
     walls.emission = None;
     scene.shapes = vec![ground, walls];
-    for method in [FormFactorMethod::Analytic { visibility_rays: 0 }, FormFactorMethod::Quadrature { order: 4 }, FormFactorMethod::Hemicube { resolution: 256 }] {
+    // The hemicube measures factors from element centres (a point-to-area
+    // approximation), so it is checked on a finer mesh in the next test.
+    for method in [FormFactorMethod::Analytic { visibility_rays: 0 }, FormFactorMethod::Quadrature { order: 4 }] {
         let tol = match method {
             FormFactorMethod::Analytic { .. } => 0.005,
-            FormFactorMethod::Quadrature { .. } => 0.01,
-            FormFactorMethod::Hemicube { .. } => 0.03,
+            _ => 0.01,
         };
         let (mesh, b, _) = solve_scene(&scene, Subdivision::MaxArea(4.0), method, Solver::GaussSeidel, 1e-9);
         assert_eq!(mesh.len(), 6, "one element per face");
@@ -108,6 +108,29 @@ fn floor_emitting_cube_matches_exact_six_by_six_solution() {
     }
 }
 
+/// Hemicube (res 256) and analytic factors on the same 6×6-per-face mesh of
+/// the floor-emitting cube give the same element radiosities within 3 %.
+#[test]
+fn floor_emitting_cube_hemicube_agrees_with_analytic() {
+    let mut scene = furnace_scene(0.5, 0.0, 8, 1, 5, 6);
+    let cube = scene.shapes[0].clone();
+    let on_floor = |t: &[u32; 3]| t.iter().all(|&k| (cube.mesh.positions[k as usize].y + 1.0).abs() < 1e-6);
+    let mut ground = cube.clone();
+    let mut walls = cube.clone();
+    ground.mesh.indices.retain(|t| on_floor(t));
+    walls.mesh.indices.retain(|t| !on_floor(t));
+    ground.emission = Some(eclat::scene::AreaEmission { radiance: Rgb::splat(1.0), two_sided: false });
+    walls.emission = None;
+    scene.shapes = vec![ground, walls];
+    let sub = Subdivision::MaxArea(4.0 / 36.0 + 1e-4);
+    let (_, a, _) = solve_scene(&scene, sub, FormFactorMethod::Analytic { visibility_rays: 0 }, Solver::GaussSeidel, 1e-9);
+    let (mesh, h, _) = solve_scene(&scene, sub, FormFactorMethod::Hemicube { resolution: 256 }, Solver::GaussSeidel, 1e-9);
+    for i in 0..mesh.len() {
+        let rel = (h[i].r - a[i].r).abs() / a[i].r;
+        assert!(rel < 0.03, "element {i}: hemicube {} analytic {}", h[i].r, a[i].r);
+    }
+}
+
 fn cornell() -> Scene {
     eclat::scene::builtin("cornell-box").unwrap().unwrap()
 }
@@ -118,7 +141,8 @@ fn solvers_agree_and_shooting_is_monotone() {
     let scene = cornell();
     let mesh = RadiosityMesh::build(&scene, Subdivision::Elements(600)).unwrap();
     let ff = FormFactors::new(&mesh, FormFactorMethod::Analytic { visibility_rays: 4 }, 3);
-    let rows = SparseRows::from_source(&ff);
+    let mut rows = SparseRows::from_source(&ff);
+    rows.symmetrize(&mesh.elements.iter().map(|e| e.area).collect::<Vec<_>>());
     let tol = 1e-5;
     let mut results = Vec::new();
     for solver in SOLVERS {
@@ -163,9 +187,10 @@ fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
             }
         }
         let rad = sum / area;
-        // Path tracer: area-uniform points (triangle by area, then uniform in it).
-        let areas: Vec<f32> = (0..shape.mesh.len()).map(|t| shape.mesh.triangle_area(t)).collect();
-        let total: f32 = areas.iter().sum();
+        // Path tracer: area-uniform points on the shape's radiosity elements
+        // (whose normals give the side that faces the scene).
+        let elems: Vec<&eclat::radiosity::Element> = mesh.elements.iter().filter(|e| mesh.patches[e.patch as usize].shape as usize == si).collect();
+        let total: f32 = elems.iter().map(|e| e.area).sum();
         let n = 20_000u32;
         let mut vals = Vec::with_capacity(n as usize);
         let mut counts = RayCounts::default();
@@ -174,17 +199,13 @@ fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
             st.set_dimension(200);
             let mut u = st.next_1d() * total;
             let mut t = 0;
-            while t + 1 < areas.len() && u >= areas[t] {
-                u -= areas[t];
+            while t + 1 < elems.len() && u >= elems[t].area {
+                u -= elems[t].area;
                 t += 1;
             }
-            let [p0, p1, p2] = shape.mesh.triangle(t);
-            let bc = uniform_triangle(Vec2::new(st.next_1d(), st.next_1d()));
-            let p = p0 * bc[0] + p1 * bc[1] + p2 * bc[2];
-            let mut nrm = (p1 - p0).cross(p2 - p0).normalize();
-            if !shape.mesh.normals.is_empty() && shape.mesh.normals[shape.mesh.indices[t][0] as usize].dot(nrm) < 0.0 {
-                nrm = -nrm;
-            }
+            let e = elems[t];
+            let p = e.point_at(st.next_1d(), st.next_1d());
+            let nrm = e.normal;
             // Look at p from just in front of it, straight down the normal.
             let ray = Ray::new(p + nrm * 1e-3, -nrm);
             st.set_dimension(0);

@@ -116,10 +116,11 @@ pub(super) fn build(triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, Aabb) {
     }
     // About 2n/3 nodes for typical SAH trees with small leaves.
     let mut nodes = Vec::with_capacity(refs.len() * 3 / 4 + 1);
-    let bounds = build_rec(&mut refs, 0, 0, &mut nodes);
+    let ext = extent(&refs);
+    build_rec(&mut refs, 0, 0, ext, &mut nodes);
     nodes.shrink_to_fit();
     let prims = refs.iter().map(|r| r.id).collect();
-    (nodes, prims, bounds)
+    (nodes, prims, ext.bounds)
 }
 
 /// Pads a box outward by a few ulps so the slab test stays conservative.
@@ -136,34 +137,34 @@ fn leaf_node(b: &Aabb, first: usize, count: usize) -> Node {
 }
 
 /// Builds the subtree over `refs` (which start at `first` in the global
-/// reference array), appending its nodes to `nodes` in depth-first order.
-/// Interior offsets are indices into `nodes`. Returns the subtree bounds.
-fn build_rec(refs: &mut [Ref], first: usize, depth: usize, nodes: &mut Vec<Node>) -> Aabb {
+/// reference array and have extent `ext`), appending its nodes to `nodes`
+/// in depth-first order. Interior offsets are indices into `nodes`.
+fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &mut Vec<Node>) {
     let n = refs.len();
-    let (bounds, cbounds) = node_bounds(refs);
     let me = nodes.len();
-    nodes.push(leaf_node(&bounds, first, n));
-    let split = choose_split(refs, &bounds, &cbounds, depth);
-    let (axis, mid) = match split {
-        Split::Leaf => return bounds,
+    nodes.push(leaf_node(&ext.bounds, first, n));
+    let split = choose_split(refs, &ext, depth);
+    let (axis, mid, lext, rext) = match split {
+        Split::Leaf => return,
         Split::Sah { axis, bin, nb } => {
-            let binner = Binner::new(&cbounds, nb);
-            (axis, partition(refs, |r| binner.bin(r.centroid(), axis) < bin))
+            let binner = Binner::new(&ext.cbounds, nb);
+            let (mid, l, r) = partition(refs, |r| binner.bin(r.centroid(), axis) < bin);
+            (axis, mid, l, r)
         }
         Split::Median { axis } => {
             let mid = n / 2;
             refs.select_nth_unstable_by(mid, |a, b| {
                 a.centroid()[axis].total_cmp(&b.centroid()[axis]).then(a.id.cmp(&b.id))
             });
-            (axis, mid)
+            (axis, mid, extent(&refs[..mid]), extent(&refs[mid..]))
         }
     };
     let (left, right) = refs.split_at_mut(mid);
     let second = if n >= PAR_SPLIT {
         let mut right_nodes = Vec::with_capacity(right.len() * 3 / 4 + 1);
         rayon::join(
-            || build_rec(left, first, depth + 1, nodes),
-            || build_rec(right, first + mid, depth + 1, &mut right_nodes),
+            || build_rec(left, first, depth + 1, lext, nodes),
+            || build_rec(right, first + mid, depth + 1, rext, &mut right_nodes),
         );
         let base = nodes.len();
         nodes.extend(right_nodes.into_iter().map(|mut nd| {
@@ -174,31 +175,47 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, nodes: &mut Vec<Node>
         }));
         base
     } else {
-        build_rec(left, first, depth + 1, nodes);
+        build_rec(left, first, depth + 1, lext, nodes);
         let base = nodes.len();
-        build_rec(right, first + mid, depth + 1, nodes);
+        build_rec(right, first + mid, depth + 1, rext, nodes);
         base
     };
-    let (min, max) = padded(&bounds);
+    let (min, max) = padded(&ext.bounds);
     nodes[me] = Node::new(min, max, second as u32, axis as u32);
-    bounds
 }
 
-/// Bounds of the references and of their centroids.
-fn node_bounds(refs: &[Ref]) -> (Aabb, Aabb) {
+/// Bounds of a set of references and of their centroids.
+#[derive(Clone, Copy, Debug)]
+struct Extent {
+    bounds: Aabb,
+    cbounds: Aabb,
+}
+
+impl Extent {
+    const EMPTY: Extent = Extent { bounds: Aabb::EMPTY, cbounds: Aabb::EMPTY };
+    #[inline(always)]
+    fn add(&mut self, r: &Ref) {
+        self.bounds.min = self.bounds.min.min(r.min);
+        self.bounds.max = self.bounds.max.max(r.max);
+        self.cbounds.grow(r.centroid());
+    }
+    fn union(&self, o: &Extent) -> Extent {
+        Extent { bounds: self.bounds.union(&o.bounds), cbounds: self.cbounds.union(&o.cbounds) }
+    }
+}
+
+/// Extent of `refs` (parallel for large slices; min/max merges are exact, so
+/// the result does not depend on the chunking).
+fn extent(refs: &[Ref]) -> Extent {
     let seq = |rs: &[Ref]| {
-        let (mut b, mut c) = (Aabb::EMPTY, Aabb::EMPTY);
+        let mut e = Extent::EMPTY;
         for r in rs {
-            b.min = b.min.min(r.min);
-            b.max = b.max.max(r.max);
-            c.grow(r.centroid());
+            e.add(r);
         }
-        (b, c)
+        e
     };
     if refs.len() >= PAR_BIN {
-        refs.par_chunks(PAR_BIN)
-            .map(seq)
-            .reduce(|| (Aabb::EMPTY, Aabb::EMPTY), |(b0, c0), (b1, c1)| (b0.union(&b1), c0.union(&c1)))
+        refs.par_chunks(PAR_BIN).map(seq).reduce(|| Extent::EMPTY, |a, b| a.union(&b))
     } else {
         seq(refs)
     }
@@ -278,7 +295,8 @@ fn ceil_log2(n: usize) -> usize {
 }
 
 /// Chooses how to split a node of `refs`, or to make it a leaf.
-fn choose_split(refs: &[Ref], bounds: &Aabb, cbounds: &Aabb, depth: usize) -> Split {
+fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
+    let (bounds, cbounds) = (&ext.bounds, &ext.cbounds);
     let n = refs.len();
     if n <= 1 {
         return Split::Leaf;
@@ -323,19 +341,26 @@ fn choose_split(refs: &[Ref], bounds: &Aabb, cbounds: &Aabb, depth: usize) -> Sp
 }
 
 /// In-place partition (Hoare); returns the number of elements satisfying
-/// `pred`, which are moved to the front. Deterministic.
-fn partition(refs: &mut [Ref], pred: impl Fn(&Ref) -> bool) -> usize {
+/// `pred` (moved to the front) and the extents of both sides, accumulated
+/// while partitioning so the children need no extra pass. Deterministic.
+fn partition(refs: &mut [Ref], pred: impl Fn(&Ref) -> bool) -> (usize, Extent, Extent) {
+    let (mut left, mut right) = (Extent::EMPTY, Extent::EMPTY);
     let (mut i, mut j) = (0, refs.len());
     loop {
         while i < j && pred(&refs[i]) {
+            left.add(&refs[i]);
             i += 1;
         }
         while i < j && !pred(&refs[j - 1]) {
+            right.add(&refs[j - 1]);
             j -= 1;
         }
         if i >= j {
-            return i;
+            return (i, left, right);
         }
+        // refs[i] goes right, refs[j - 1] goes left (distinct elements).
+        right.add(&refs[i]);
+        left.add(&refs[j - 1]);
         refs.swap(i, j - 1);
         i += 1;
         j -= 1;

@@ -116,6 +116,10 @@ pub struct RadiosityArgs {
     /// Largest form-factor matrix to store, in MiB; above it shooting computes rows on the fly.
     #[arg(long, default_value_t = 4096)]
     pub matrix_memory: usize,
+    /// Keep the computed form factors as they are instead of enforcing reciprocity
+    /// (by default each pair's two estimates of A_i F_ij are averaged).
+    #[arg(long)]
+    pub no_symmetrize: bool,
     /// Output image (.exr + .png preview, .png or .pfm); default: <scene film name>-radiosity.exr.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -220,8 +224,12 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         }
         let stored = if store {
             let bar = Bar::new(n as u64, a.quiet);
-            let m = SparseRows::from_source_with_progress(&ff, &|k| eclat::render::Progress::advance(&bar, k));
+            let mut m = SparseRows::from_source_with_progress(&ff, &|k| eclat::render::Progress::advance(&bar, k));
             bar.finish();
+            if !a.no_symmetrize {
+                let area: Vec<f32> = mesh.elements.iter().map(|e| e.area).collect();
+                m.symmetrize(&area);
+            }
             Some(m)
         } else {
             None

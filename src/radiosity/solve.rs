@@ -288,3 +288,63 @@ impl RowSource for SparseRows {
         out.extend_from_slice(&self.entries[self.offsets[i]..self.offsets[i + 1]]);
     }
 }
+
+impl SparseRows {
+    /// Enforces reciprocity `Aᵢ Fᵢⱼ = Aⱼ Fⱼᵢ` by averaging each pair's two
+    /// estimates of the symmetric kernel `Aᵢ Fᵢⱼ`.
+    ///
+    /// Computed factors violate reciprocity by their integration error; the
+    /// average is a better estimate of both, and it makes gathering (which
+    /// reads rows) and shooting (which reads rows through reciprocity) solve
+    /// exactly the same linear system, so all solvers converge to the same B.
+    pub fn symmetrize(&mut self, area: &[f32]) {
+        let n = self.len();
+        // Transpose: for each column j, the (i, A_i F_ij) entries.
+        let mut count = vec![0usize; n + 1];
+        for &(j, _) in &self.entries {
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let mut fill = count.clone();
+        let mut t = vec![(0u32, 0.0f64); self.entries.len()];
+        for i in 0..n {
+            for &(j, f) in &self.entries[self.offsets[i]..self.offsets[i + 1]] {
+                t[fill[j as usize]] = (i as u32, area[i] as f64 * f as f64);
+                fill[j as usize] += 1;
+            }
+        }
+        // Row i of the symmetric kernel = (row i of G + column i of G) / 2, merged by j.
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut entries = Vec::with_capacity(self.entries.len());
+        offsets.push(0);
+        let mut acc: Vec<(u32, f64)> = Vec::new();
+        for i in 0..n {
+            acc.clear();
+            for &(j, f) in &self.entries[self.offsets[i]..self.offsets[i + 1]] {
+                acc.push((j, 0.5 * area[i] as f64 * f as f64));
+            }
+            for &(j, g) in &t[count[i]..count[i + 1]] {
+                acc.push((j, 0.5 * g));
+            }
+            acc.sort_unstable_by_key(|e| e.0);
+            let inv = 1.0 / (area[i] as f64).max(f64::MIN_POSITIVE);
+            let mut k = 0;
+            while k < acc.len() {
+                let j = acc[k].0;
+                let mut g = 0.0;
+                while k < acc.len() && acc[k].0 == j {
+                    g += acc[k].1;
+                    k += 1;
+                }
+                if g > 0.0 {
+                    entries.push((j, (g * inv) as f32));
+                }
+            }
+            offsets.push(entries.len());
+        }
+        self.offsets = offsets;
+        self.entries = entries;
+    }
+}
