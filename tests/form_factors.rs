@@ -202,6 +202,30 @@ fn perpendicular_rectangles_with_a_common_edge() {
     }
 }
 
+#[test]
+fn triangle_patches_match_quads() {
+    // T (one unit above S, facing down) as two triangle shapes: triangle
+    // elements (Duffy map, triangle rasterisation) must add up to C-11.
+    let (a, b, c, d) =
+        (Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0));
+    let tri = |p: [Vec3; 3], name: &str| {
+        let mesh = TriangleMesh { positions: p.to_vec(), normals: vec![], uvs: vec![], indices: vec![[0, 1, 2]] };
+        Shape { mesh, material: 0, emission: None, origin: name.into() }
+    };
+    let shapes = vec![rect_z(0.0, 1.0, 0.0, 1.0, 0.0, true, "S"), tri([a, c, b], "T1"), tri([a, d, c], "T2")];
+    let m = mesh(shapes, 0.125);
+    assert!(m.patches[1..].iter().all(|p| p.n_corners == 3 && p.normal.z < -0.99));
+    let s = shape_elements(&m, 0);
+    let t: Vec<u32> = [1, 2].iter().flat_map(|&k| shape_elements(&m, k)).collect();
+    let area: f64 = t.iter().map(|&i| m.elements[i as usize].area as f64).sum();
+    let expected = c11(1.0, 1.0, 1.0);
+    for (method, tol) in METHODS {
+        let ff = FormFactors::new(&m, method, 5);
+        check("triangles S→T", method, tol, group_factor(&m, &ff, &s, &t), expected);
+        check("triangles T→S", method, tol, area * group_factor(&m, &ff, &t, &s), expected);
+    }
+}
+
 /// Closed cube of six inward quads, 4 × 4 elements each: row sums, face-to-face
 /// factors (C-11 / C-14 for 2 × 2 faces) and element reciprocity.
 #[test]
@@ -382,7 +406,7 @@ fn report() {
             .iter()
             .map(|&me| {
                 let (f, r, a, b) = factors(&m, me);
-                format!("{:+.3} % (recip {:+.3} %)", (f / exact - 1.0) * 100.0, (b * r / (a * f) - 1.0) * 100.0)
+                format!("{:+.4} % (recip {:+.4} %)", (f / exact - 1.0) * 100.0, (b * r / (a * f) - 1.0) * 100.0)
             })
             .collect();
         println!("| {label} | {exact:.5} | {} |", errs.join(" | "));

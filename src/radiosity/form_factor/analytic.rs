@@ -55,7 +55,8 @@ pub(crate) fn point_to_polygon_d(p: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
     for k in 0..poly.len() {
         m += poly[k].cross(poly[(k + 1) % poly.len()]);
     }
-    if !((p - poly[0]).dot(m) > 0.0) {
+    // (Also rejects NaN.)
+    if (p - poly[0]).dot(m).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return 0.0;
     }
     let f = if poly.len() <= MAX_DIRECT {

@@ -176,11 +176,15 @@ fn row_with(ff: &FormFactors, tables: &Tables, i: usize, out: &mut Vec<(u32, f32
     let half = res as f64 * 0.5;
     b.depth.resize(res * res, 0.0);
     b.ids.resize(res * res, NONE);
-    if b.acc.len() != n {
-        b.acc.clear();
-        b.acc.resize(n, 0.0);
+    // The accumulator is all zeros between rows (entries are taken back
+    // below); a row interrupted by a panic may have left some touched.
+    for &j in &b.touched {
+        if let Some(a) = b.acc.get_mut(j as usize) {
+            *a = 0.0;
+        }
     }
     b.touched.clear();
+    b.acc.resize(n, 0.0);
     for face in 0..5 {
         let (h, y_off, table) = if face == 0 { (res, 1.0, &tables.top) } else { (res / 2, 0.0, &tables.side) };
         let pixels = res * h;
@@ -222,8 +226,8 @@ fn draw(
 ) {
     let mut poly = [DVec3::ZERO; MAX_CLIP];
     let mut len = p.n;
-    for k in 0..p.n {
-        poly[k] = to_face(face, p.v[k]);
+    for (q, &v) in poly.iter_mut().zip(&p.v[..p.n]) {
+        *q = to_face(face, v);
     }
     // Near plane, then the four sides of the frustum.
     clip(&mut poly, &mut len, DVec3::Z, -eps);
@@ -265,7 +269,8 @@ fn draw(
                 xr = xr.max(x);
             }
         }
-        if !(xl < xr) {
+        // (Also skips NaN spans.)
+        if xl.partial_cmp(&xr) != Some(std::cmp::Ordering::Less) {
             continue;
         }
         let px0 = ((xl - 0.5).ceil().max(0.0) as usize).min(w);

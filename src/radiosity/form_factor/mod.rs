@@ -55,7 +55,8 @@ pub enum FormFactorMethod {
     },
     /// Gauss–Legendre tensor rule of `order` points per axis on both
     /// elements (clamped to 1..=8), a shadow ray per point pair, adaptive
-    /// subdivision of near pairs.
+    /// subdivision of near pairs (whose finest, touching sub-pairs take the
+    /// inner integral exactly, by the contour integral).
     Quadrature {
         /// Gauss points per axis and element.
         order: u32,
@@ -127,10 +128,12 @@ impl Geo {
         }
     }
 
-    /// Is any corner of `other` strictly in front of this element's plane?
+    /// Is any corner of `other` strictly in front of this element's plane
+    /// (by more than the rounding error of `f32` positions, so coplanar
+    /// elements far from the origin do not see each other)?
     #[inline]
     pub fn sees(&self, other: &Geo) -> bool {
-        let eps = 1e-7 * (self.diam + other.diam);
+        let eps = 1e-6 * (self.diam + other.diam) + 5e-7 * self.center.abs().max_element();
         other.polygon().iter().any(|&c| (c - self.center).dot(self.normal) > eps)
     }
 }
@@ -373,7 +376,7 @@ mod tests {
                 el([o, x, x + y, y], 4, z),
                 el([z, z + y, z + x + y, z + x], 4, -z),
                 el([o + 0.5 * z; 4], 4, z),
-                el([z * 0.9, z * 0.9 + x * 0.1, z * 0.9 + y * 0.1, Vec3::ZERO], 3, -z),
+                el([z * 0.9, z * 0.9 + y * 0.1, z * 0.9 + x * 0.1, Vec3::ZERO], 3, -z),
             ],
             ..RadiosityMesh::default()
         }
@@ -399,7 +402,7 @@ mod tests {
                     "{method:?} {row:?}"
                 );
             }
-            // The small triangle (0.9 up, facing down) shadows part of square 1 from 0.
+            // Square 0 sees square 1 and the small triangle (0.9 up, facing down).
             ff.row(0, &mut row);
             assert_eq!(row.iter().map(|e| e.0).collect::<Vec<_>>(), vec![1, 3], "{method:?}");
         }
