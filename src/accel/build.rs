@@ -3,24 +3,29 @@
 //! Recursive top-down build over an array of primitive references that is
 //! partitioned in place. Each node bins the reference centroids into [`BINS`]
 //! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
-//! axes and evaluates the SAH at every bucket boundary.
+//! axes and evaluates the SAH at every bucket boundary; a SAH leaf-cost test
+//! decides when to stop (at most [`MAX_LEAF`] triangles per leaf). The
+//! bounds of both children are accumulated while partitioning.
+//!
 //! Subtrees of at least [`PAR_SPLIT`] references are built with `rayon::join`
 //! (the right one into its own node vector, appended afterwards), and the
 //! binning of large nodes is a parallel reduction of exact min/max/count
 //! merges, so the tree is bit-identical for any number of threads.
+//!
+//! Boxes are SIMD `Vec4`s whose `w` lane is ignored (a reference keeps its
+//! triangle index in `lo.w`).
 
 use rayon::prelude::*;
 
-use super::{Node, MAX_LEAF, STACK_SIZE};
+use super::{decode, encode, Node, MAX_LEAF, STACK_SIZE};
 use crate::geometry::Aabb;
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec4};
 
-/// Buckets per axis for large nodes; small nodes use fewer (see
-/// [`choose_split`]), which is cheaper and loses nothing when there are
-/// fewer references than buckets.
+/// Buckets per axis for large nodes; small nodes use fewer, which is cheaper
+/// and loses little when there are few references.
 const BINS: usize = 32;
 /// SAH cost of visiting a node, relative to one triangle test.
-const C_TRAV: f32 = 1.0;
+const C_TRAV: f32 = 1.5;
 /// SAH cost of one triangle test.
 const C_TRI: f32 = 1.0;
 /// Subtrees at least this large are built in parallel.
@@ -30,33 +35,84 @@ const PAR_BIN: usize = 32 * 1024;
 /// Hard depth bound (root at depth 0), kept below the traversal stack size.
 pub(super) const MAX_DEPTH: usize = STACK_SIZE - 4;
 
-/// A primitive reference: bounds and the index into the compacted input.
-/// Padded to 32 bytes so partition swaps are two aligned 16-byte moves.
+/// An axis-aligned box in SIMD registers; `w` lanes are ignored.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(16))]
-struct Ref {
-    min: Vec3,
-    max: Vec3,
-    id: u32,
+struct Box4 {
+    min: Vec4,
+    max: Vec4,
 }
 
-impl Ref {
-    /// Box centre, computed without overflow for huge coordinates.
+impl Box4 {
+    const EMPTY: Box4 = Box4 { min: Vec4::splat(f32::INFINITY), max: Vec4::splat(f32::NEG_INFINITY) };
+
     #[inline(always)]
-    fn centroid(&self) -> Vec3 {
-        0.5 * self.min + 0.5 * self.max
+    fn union(&self, o: &Box4) -> Box4 {
+        Box4 { min: self.min.min(o.min), max: self.max.max(o.max) }
+    }
+    #[inline(always)]
+    fn grow(&mut self, p: Vec4) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+    /// Half the surface area (0 when empty); only ratios matter for the SAH.
+    #[inline(always)]
+    fn half_area(&self) -> f32 {
+        let d = self.max - self.min;
+        if d.x < 0.0 || d.y < 0.0 || d.z < 0.0 {
+            return 0.0;
+        }
+        d.x * d.y + d.y * d.z + d.z * d.x
+    }
+    fn aabb(&self) -> Aabb {
+        Aabb { min: self.min.truncate(), max: self.max.truncate() }
     }
 }
 
-/// Bucket contents: bounds of the references and their number.
+/// A primitive reference: the triangle's box, with the index into the
+/// compacted input [`encode`]d in `lo.w` (a normal float: no denormal
+/// slowdowns in the centroid arithmetic). 32 bytes.
 #[derive(Clone, Copy, Debug)]
-struct Bin {
-    bounds: Aabb,
-    count: u32,
+struct Ref {
+    lo: Vec4,
+    hi: Vec4,
 }
 
-const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, count: 0 };
+impl Ref {
+    fn new(t: &[Vec3; 3], id: u32) -> Ref {
+        let (min, max) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+        Ref { lo: min.extend(encode(id)), hi: max.extend(0.0) }
+    }
+    #[inline(always)]
+    fn id(&self) -> u32 {
+        decode(self.lo.w)
+    }
+    /// Box centre, computed without overflow for huge coordinates.
+    #[inline(always)]
+    fn centroid(&self) -> Vec4 {
+        0.5 * self.lo + 0.5 * self.hi
+    }
+}
 
+/// Bounds of a set of references and of their centroids.
+#[derive(Clone, Copy, Debug)]
+struct Extent {
+    bounds: Box4,
+    cbounds: Box4,
+}
+
+impl Extent {
+    const EMPTY: Extent = Extent { bounds: Box4::EMPTY, cbounds: Box4::EMPTY };
+
+    #[inline(always)]
+    fn add(&mut self, r: &Ref) {
+        self.bounds.min = self.bounds.min.min(r.lo);
+        self.bounds.max = self.bounds.max.max(r.hi);
+        self.cbounds.grow(r.centroid());
+    }
+    fn union(&self, o: &Extent) -> Extent {
+        Extent { bounds: self.bounds.union(&o.bounds), cbounds: self.cbounds.union(&o.cbounds) }
+    }
+}
 
 /// How a node is split.
 enum Split {
@@ -72,22 +128,31 @@ enum Split {
 /// so both agree exactly.
 #[derive(Clone, Copy)]
 struct Binner {
-    origin: Vec3,
-    scale: Vec3,
+    origin: Vec4,
+    scale: Vec4,
     last: usize,
 }
 
 impl Binner {
     /// `nb` buckets over the centroid bounds `cb`.
-    fn new(cb: &Aabb, nb: usize) -> Binner {
-        let ext = cb.diagonal();
+    fn new(cb: &Box4, nb: usize) -> Binner {
+        let ext = cb.max - cb.min;
         let s = |e: f32| if e > 0.0 && e.is_finite() { nb as f32 / e } else { 0.0 };
-        Binner { origin: cb.min, scale: Vec3::new(s(ext.x), s(ext.y), s(ext.z)), last: nb - 1 }
+        Binner { origin: cb.min, scale: Vec4::new(s(ext.x), s(ext.y), s(ext.z), 0.0), last: nb - 1 }
+    }
+    /// Buckets of centroid `c` on the three axes.
+    #[inline(always)]
+    fn bins(&self, c: Vec4) -> [usize; 3] {
+        let f = (c - self.origin) * self.scale;
+        // `as usize` saturates (negative and NaN give 0).
+        [(f.x as usize).min(self.last), (f.y as usize).min(self.last), (f.z as usize).min(self.last)]
     }
     #[inline(always)]
-    fn bin(&self, c: Vec3, axis: usize) -> usize {
-        // `as usize` saturates (negative and NaN give 0).
+    fn bin(&self, c: Vec4, axis: usize) -> usize {
         (((c[axis] - self.origin[axis]) * self.scale[axis]) as usize).min(self.last)
+    }
+    fn is_degenerate(&self) -> bool {
+        self.scale == Vec4::ZERO
     }
 }
 
@@ -105,35 +170,33 @@ fn bin_count(n: usize) -> usize {
 /// Builds the tree. Returns the nodes, the input index of each leaf-ordered
 /// triangle and the exact bounds of the valid triangles.
 pub(super) fn build(triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, Aabb) {
-    let mut refs: Vec<Ref> = triangles
-        .par_iter()
-        .enumerate()
-        .filter(|(_, t)| t.iter().all(|v| v.is_finite()))
-        .map(|(i, t)| Ref { min: t[0].min(t[1]).min(t[2]), max: t[0].max(t[1]).max(t[2]), id: i as u32 })
-        .collect();
+    let valid = |(i, t): (usize, &[Vec3; 3])| t.iter().all(|v| v.is_finite()).then(|| Ref::new(t, i as u32));
+    // Small inputs stay on the calling thread (waking the pool costs more).
+    let mut refs: Vec<Ref> = if triangles.len() >= PAR_SPLIT {
+        triangles.par_iter().enumerate().filter_map(valid).collect()
+    } else {
+        triangles.iter().enumerate().filter_map(valid).collect()
+    };
     if refs.is_empty() {
         return (Vec::new(), Vec::new(), Aabb::EMPTY);
     }
-    // About 2n/3 nodes for typical SAH trees with small leaves.
-    let mut nodes = Vec::with_capacity(refs.len() * 3 / 4 + 1);
+    // Typical SAH trees with small leaves have about n nodes.
+    let mut nodes = Vec::with_capacity(refs.len() + refs.len() / 4);
     let ext = extent(&refs);
     build_rec(&mut refs, 0, 0, ext, &mut nodes);
     nodes.shrink_to_fit();
-    let prims = refs.iter().map(|r| r.id).collect();
-    (nodes, prims, ext.bounds)
+    let prims = refs.iter().map(Ref::id).collect();
+    (nodes, prims, ext.bounds.aabb())
 }
 
-/// Pads a box outward by a few ulps so the slab test stays conservative.
-fn padded(b: &Aabb) -> ([f32; 3], [f32; 3]) {
+/// Node with the box padded outward by a few ulps, so the slab test stays
+/// conservative.
+fn node(b: &Box4, offset: usize, meta: u32) -> Node {
     const REL: f32 = 4.0 * f32::EPSILON;
     let lo = |x: f32| (x - x.abs() * REL).next_down();
     let hi = |x: f32| (x + x.abs() * REL).next_up();
-    ([lo(b.min.x), lo(b.min.y), lo(b.min.z)], [hi(b.max.x), hi(b.max.y), hi(b.max.z)])
-}
-
-fn leaf_node(b: &Aabb, first: usize, count: usize) -> Node {
-    let (min, max) = padded(b);
-    Node::new(min, max, first as u32, (count as u32) << 2)
+    let (a, c) = (b.min, b.max);
+    Node::new([lo(a.x), lo(a.y), lo(a.z)], [hi(c.x), hi(c.y), hi(c.z)], offset as u32, meta)
 }
 
 /// Builds the subtree over `refs` (which start at `first` in the global
@@ -142,9 +205,8 @@ fn leaf_node(b: &Aabb, first: usize, count: usize) -> Node {
 fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &mut Vec<Node>) {
     let n = refs.len();
     let me = nodes.len();
-    nodes.push(leaf_node(&ext.bounds, first, n));
-    let split = choose_split(refs, &ext, depth);
-    let (axis, mid, lext, rext) = match split {
+    nodes.push(node(&ext.bounds, first, (n as u32) << 2));
+    let (axis, mid, lext, rext) = match choose_split(refs, &ext, depth) {
         Split::Leaf => return,
         Split::Sah { axis, bin, nb } => {
             let binner = Binner::new(&ext.cbounds, nb);
@@ -154,14 +216,14 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
         Split::Median { axis } => {
             let mid = n / 2;
             refs.select_nth_unstable_by(mid, |a, b| {
-                a.centroid()[axis].total_cmp(&b.centroid()[axis]).then(a.id.cmp(&b.id))
+                a.centroid()[axis].total_cmp(&b.centroid()[axis]).then(a.id().cmp(&b.id()))
             });
             (axis, mid, extent(&refs[..mid]), extent(&refs[mid..]))
         }
     };
     let (left, right) = refs.split_at_mut(mid);
     let second = if n >= PAR_SPLIT {
-        let mut right_nodes = Vec::with_capacity(right.len() * 3 / 4 + 1);
+        let mut right_nodes = Vec::with_capacity(right.len() + right.len() / 4);
         rayon::join(
             || build_rec(left, first, depth + 1, lext, nodes),
             || build_rec(right, first + mid, depth + 1, rext, &mut right_nodes),
@@ -180,28 +242,7 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
         build_rec(right, first + mid, depth + 1, rext, nodes);
         base
     };
-    let (min, max) = padded(&ext.bounds);
-    nodes[me] = Node::new(min, max, second as u32, axis as u32);
-}
-
-/// Bounds of a set of references and of their centroids.
-#[derive(Clone, Copy, Debug)]
-struct Extent {
-    bounds: Aabb,
-    cbounds: Aabb,
-}
-
-impl Extent {
-    const EMPTY: Extent = Extent { bounds: Aabb::EMPTY, cbounds: Aabb::EMPTY };
-    #[inline(always)]
-    fn add(&mut self, r: &Ref) {
-        self.bounds.min = self.bounds.min.min(r.min);
-        self.bounds.max = self.bounds.max.max(r.max);
-        self.cbounds.grow(r.centroid());
-    }
-    fn union(&self, o: &Extent) -> Extent {
-        Extent { bounds: self.bounds.union(&o.bounds), cbounds: self.cbounds.union(&o.cbounds) }
-    }
+    nodes[me] = node(&ext.bounds, second, axis as u32);
 }
 
 /// Extent of `refs` (parallel for large slices; min/max merges are exact, so
@@ -221,36 +262,34 @@ fn extent(refs: &[Ref]) -> Extent {
     }
 }
 
-/// Bins the references on all three axes into `NB` buckets.
-fn bin_refs<const NB: usize>(refs: &[Ref], binner: &Binner) -> [[Bin; NB]; 3] {
-    let seq = |rs: &[Ref]| {
-        let mut bins = [[EMPTY_BIN; NB]; 3];
-        for r in rs {
-            let c = r.centroid();
-            for (axis, axis_bins) in bins.iter_mut().enumerate() {
-                let b = &mut axis_bins[binner.bin(c, axis)];
-                b.bounds.min = b.bounds.min.min(r.min);
-                b.bounds.max = b.bounds.max.max(r.max);
-                b.count += 1;
+/// Per-axis bucket boxes and counts.
+struct Bins<const NB: usize> {
+    boxes: [[Box4; NB]; 3],
+    counts: [[u32; NB]; 3],
+}
+
+impl<const NB: usize> Bins<NB> {
+    fn new() -> Self {
+        Bins { boxes: [[Box4::EMPTY; NB]; 3], counts: [[0; NB]; 3] }
+    }
+    fn add(&mut self, refs: &[Ref], binner: &Binner) {
+        for r in refs {
+            let b = binner.bins(r.centroid());
+            for ((boxes, counts), &i) in self.boxes.iter_mut().zip(self.counts.iter_mut()).zip(b.iter()) {
+                boxes[i].min = boxes[i].min.min(r.lo);
+                boxes[i].max = boxes[i].max.max(r.hi);
+                counts[i] += 1;
             }
         }
-        bins
-    };
-    if refs.len() >= PAR_BIN {
-        refs.par_chunks(PAR_BIN).map(seq).reduce(
-            || [[EMPTY_BIN; NB]; 3],
-            |mut a, b| {
-                for (aa, ba) in a.iter_mut().zip(b.iter()) {
-                    for (x, y) in aa.iter_mut().zip(ba.iter()) {
-                        x.bounds = x.bounds.union(&y.bounds);
-                        x.count += y.count;
-                    }
-                }
-                a
-            },
-        )
-    } else {
-        seq(refs)
+    }
+    fn merge(mut self, o: &Self) -> Self {
+        for axis in 0..3 {
+            for i in 0..NB {
+                self.boxes[axis][i] = self.boxes[axis][i].union(&o.boxes[axis][i]);
+                self.counts[axis][i] += o.counts[axis][i];
+            }
+        }
+        self
     }
 }
 
@@ -258,29 +297,42 @@ fn bin_refs<const NB: usize>(refs: &[Ref], binner: &Binner) -> [[Bin; NB]; 3] {
 /// `(area-weighted cost, axis, bin)`, or `None` when no boundary has
 /// references on both sides.
 fn best_bucket_split<const NB: usize>(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)> {
-    let n = refs.len();
-    let bins = bin_refs::<NB>(refs, binner);
+    let n = refs.len() as u32;
+    let bins = if refs.len() >= PAR_BIN {
+        refs.par_chunks(PAR_BIN)
+            .map(|c| {
+                let mut b = Bins::<NB>::new();
+                b.add(c, binner);
+                b
+            })
+            .reduce(Bins::new, |a, b| a.merge(&b))
+    } else {
+        let mut b = Bins::<NB>::new();
+        b.add(refs, binner);
+        b
+    };
     let mut best: Option<(f32, usize, usize)> = None;
-    for (axis, axis_bins) in bins.iter().enumerate() {
+    for axis in 0..3 {
         if binner.scale[axis] == 0.0 {
             continue;
         }
+        let (boxes, counts) = (&bins.boxes[axis], &bins.counts[axis]);
         // Right-to-left sweep: cost contribution of the upper side at each boundary.
         let mut right_cost = [0.0f32; NB];
-        let (mut rb, mut rn) = (Aabb::EMPTY, 0u32);
+        let (mut rb, mut rn) = (Box4::EMPTY, 0u32);
         for i in (1..NB).rev() {
-            rb = rb.union(&axis_bins[i].bounds);
-            rn += axis_bins[i].count;
-            right_cost[i] = rb.surface_area() * rn as f32;
+            rb = rb.union(&boxes[i]);
+            rn += counts[i];
+            right_cost[i] = rb.half_area() * rn as f32;
         }
-        let (mut lb, mut ln) = (Aabb::EMPTY, 0u32);
+        let (mut lb, mut ln) = (Box4::EMPTY, 0u32);
         for i in 1..NB {
-            lb = lb.union(&axis_bins[i - 1].bounds);
-            ln += axis_bins[i - 1].count;
-            if ln == 0 || ln as usize == n {
+            lb = lb.union(&boxes[i - 1]);
+            ln += counts[i - 1];
+            if ln == 0 || ln == n {
                 continue;
             }
-            let cost = lb.surface_area() * ln as f32 + right_cost[i];
+            let cost = lb.half_area() * ln as f32 + right_cost[i];
             if best.is_none_or(|(c, ..)| cost < c) {
                 best = Some((cost, axis, i));
             }
@@ -296,12 +348,11 @@ fn ceil_log2(n: usize) -> usize {
 
 /// Chooses how to split a node of `refs`, or to make it a leaf.
 fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
-    let (bounds, cbounds) = (&ext.bounds, &ext.cbounds);
     let n = refs.len();
     if n <= 1 {
         return Split::Leaf;
     }
-    let cext = cbounds.diagonal();
+    let cext = ext.cbounds.max - ext.cbounds.min;
     let largest = if cext.x >= cext.y && cext.x >= cext.z {
         0
     } else if cext.y >= cext.z {
@@ -309,34 +360,30 @@ fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
     } else {
         2
     };
+    let fallback = if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
     // Near the depth bound, median splits (halving) keep the tree shallow.
     if depth + ceil_log2(n) + 1 >= MAX_DEPTH {
-        return if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
+        return fallback;
     }
     let nb = bin_count(n);
-    let binner = Binner::new(cbounds, nb);
-    if binner.scale == Vec3::ZERO {
+    let binner = Binner::new(&ext.cbounds, nb);
+    if binner.is_degenerate() {
         // All centroids coincide (or the extent is not finite).
-        return if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
+        return fallback;
     }
     let best = match nb {
         8 => best_bucket_split::<8>(refs, &binner),
         16 => best_bucket_split::<16>(refs, &binner),
         _ => best_bucket_split::<BINS>(refs, &binner),
     };
-    let area = bounds.surface_area();
-    match best {
-        Some((cost, axis, bin)) => {
-            let split_cost = C_TRAV * area + C_TRI * cost;
-            let leaf_cost = C_TRI * n as f32 * area;
-            if n <= MAX_LEAF && leaf_cost <= split_cost {
-                Split::Leaf
-            } else {
-                Split::Sah { axis, bin, nb }
-            }
-        }
-        None if n <= MAX_LEAF => Split::Leaf,
-        None => Split::Median { axis: largest },
+    let Some((cost, axis, bin)) = best else { return fallback };
+    let area = ext.bounds.half_area();
+    let split_cost = C_TRAV * area + C_TRI * cost;
+    let leaf_cost = C_TRI * n as f32 * area;
+    if n <= MAX_LEAF && leaf_cost <= split_cost {
+        Split::Leaf
+    } else {
+        Split::Sah { axis, bin, nb }
     }
 }
 

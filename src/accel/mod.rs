@@ -1,20 +1,25 @@
 //! Acceleration structure: a binary bounding volume hierarchy over triangles.
 //!
-//! * **Build** ([`Bvh::build`]): binned SAH, 32 bins per axis on the centroid
-//!   bounds, all three axes tried; leaves of up to [`MAX_LEAF`] triangles
-//!   chosen by a SAH leaf-cost test; large subtrees are built in parallel
-//!   with `rayon::join`, and the result is identical for any thread count.
-//! * **Layout**: 32-byte nodes (bounds, offset, count/axis) flattened in
-//!   depth-first order (the first child of an interior node directly follows
-//!   it); triangle vertices copied into leaf order next to a `u32` map back
-//!   to the caller's triangle index.
+//! * **Build** ([`Bvh::build`]): binned SAH on the centroid bounds, all three
+//!   axes tried, 32 bins (8 or 16 for nodes of at most 8 or 24 triangles);
+//!   leaves of up to [`MAX_LEAF`] triangles chosen by a SAH leaf-cost test
+//!   (traversal step 1.5, triangle test 1); a median split takes over near
+//!   the depth bound, for coincident centroids and for non-finite extents.
+//!   Large subtrees are built in parallel with `rayon::join` and large nodes
+//!   are binned in parallel; the tree is identical for any thread count.
+//! * **Layout**: 32-byte, 32-byte-aligned nodes (bounds, offset, count/axis)
+//!   flattened in depth-first order (the first child of an interior node
+//!   directly follows it); triangle vertices copied into leaf order next to
+//!   a `u32` map back to the caller's triangle index.
 //! * **Traversal**: iterative with a fixed 64-entry stack (no allocation),
-//!   nearer child first by the ray direction's sign on the split axis,
-//!   precomputed inverse direction, a slab test made conservative by a few
-//!   ulps (pbrt-v4's `1 + 2 gamma(3)` scaling of `t_far`), and the watertight
-//!   triangle test of [`crate::geometry::intersect_triangle`]; the per-ray
-//!   setup of that test is hoisted out of the loop and its axis permutation
-//!   is a compile-time constant.
+//!   nearer child first by the ray direction's sign on the split axis, a
+//!   SIMD slab test on the precomputed inverse direction made conservative
+//!   by a few ulps (pbrt-v4's `1 + 2 gamma(3)` scaling of `t_far`, plus
+//!   outward-padded node bounds), and the watertight triangle test of
+//!   [`crate::geometry::intersect_triangle`], whose per-ray setup is hoisted
+//!   out of the loop and whose axis permutation is a compile-time constant.
+//!   [`Bvh::intersect`] and [`Bvh::occluded`] give exactly the answers of a
+//!   brute-force loop over that test.
 
 mod build;
 #[cfg(test)]
@@ -27,7 +32,7 @@ use crate::geometry::{Aabb, Ray};
 use crate::math::{Vec3, Vec4};
 
 /// Largest number of triangles in a leaf.
-pub const MAX_LEAF: usize = 8;
+pub const MAX_LEAF: usize = 4;
 
 /// Traversal stack size. The builder bounds the tree depth so a path from the
 /// root never needs more entries.
@@ -38,11 +43,29 @@ const STACK_SIZE: usize = 64;
 /// watertight triangle test at shared edges.
 const SLAB_SCALE: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5) + 4.0 * f32::EPSILON;
 
+/// Largest number of triangles [`Bvh::build`] accepts (indices are stored in
+/// float lanes, see [`encode`]).
+pub(crate) const MAX_TRIANGLES: usize = 1 << 30;
+
+/// Stores an integer below 2^30 in a float lane as the bits of a *normal*
+/// float in `[1, f32::MAX]`: finite, and never a denormal (which would slow
+/// down the SIMD arithmetic that passes over the lane).
+#[inline(always)]
+pub(crate) fn encode(u: u32) -> f32 {
+    f32::from_bits(u + 0x3f80_0000)
+}
+
+/// Inverse of [`encode`].
+#[inline(always)]
+pub(crate) fn decode(f: f32) -> u32 {
+    f.to_bits().wrapping_sub(0x3f80_0000)
+}
+
 /// A flattened BVH node: 32 bytes, 32-byte aligned (never straddles a cache
 /// line), loaded as two SIMD registers.
 ///
 /// `lo.xyz` / `hi.xyz` are the box corners, padded outward by a few ulps.
-/// `lo.w` holds the bits of `offset`, `hi.w` the bits of `count << 2 | axis`.
+/// `lo.w` holds `offset`, `hi.w` holds `count << 2 | axis` (see [`encode`]).
 /// Interior: `count == 0`, the first child is the next node, `offset` is the
 /// second child, `axis` the split axis. Leaf: `count` triangles starting at
 /// `offset` in the BVH's triangle arrays.
@@ -56,20 +79,19 @@ pub(crate) struct Node {
 impl Node {
     /// Builds a node from padded corners, `offset` and `count << 2 | axis`.
     fn new(min: [f32; 3], max: [f32; 3], offset: u32, meta: u32) -> Node {
-        // Offsets stay far below 0x7f80_0000, so lane w is a finite float.
         Node {
-            lo: Vec4::new(min[0], min[1], min[2], f32::from_bits(offset)),
-            hi: Vec4::new(max[0], max[1], max[2], f32::from_bits(meta)),
+            lo: Vec4::new(min[0], min[1], min[2], encode(offset)),
+            hi: Vec4::new(max[0], max[1], max[2], encode(meta)),
         }
     }
     /// Second child (interior) or first triangle (leaf).
     #[inline(always)]
     fn offset(&self) -> u32 {
-        self.lo.w.to_bits()
+        decode(self.lo.w)
     }
     #[inline(always)]
     fn meta(&self) -> u32 {
-        self.hi.w.to_bits()
+        decode(self.hi.w)
     }
     /// Number of triangles (0 for interior nodes).
     #[inline(always)]
@@ -83,7 +105,7 @@ impl Node {
     }
     /// Sets the offset (second child) of an interior node.
     fn set_offset(&mut self, offset: u32) {
-        self.lo.w = f32::from_bits(offset);
+        self.lo.w = encode(offset);
     }
     /// Lower corner.
     #[cfg(test)]
@@ -177,7 +199,11 @@ impl Bvh {
     /// Triangles with a non-finite vertex are skipped (never hit); zero-area
     /// triangles are kept (they are never hit either). Never panics on
     /// degenerate input; 0 triangles gives an empty BVH.
+    ///
+    /// # Panics
+    /// With 2^30 triangles or more (indices are stored in float lanes).
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
+        assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let (nodes, prims, bounds) = build::build(triangles);
         let tris = prims.iter().map(|&i| triangles[i as usize]).collect();
         Bvh { nodes, tris, prims, bounds }
@@ -309,34 +335,6 @@ impl Bvh {
             sp -= 1;
             idx = stack[sp] as usize;
         }
-    }
-}
-
-impl Bvh {
-    #[doc(hidden)]
-    pub fn tmp_stats(&self, ray: &Ray) -> (usize, usize, usize) {
-        let rb = RayBoxes::new(ray);
-        let wr = WatertightRay::new(ray);
-        let mut best_t = f32::INFINITY;
-        let mut stack = vec![0usize];
-        let (mut nv, mut nt, mut nh) = (0, 0, 0);
-        while let Some(idx) = stack.pop() {
-            let node = &self.nodes[idx];
-            nv += 1;
-            if !rb.hits(node, best_t) { continue; }
-            nh += 1;
-            if node.count() == 0 {
-                let first = node.offset() as usize;
-                let (near, far) = if rb.neg >> node.axis() & 1 != 0 { (first, idx + 1) } else { (idx + 1, first) };
-                stack.push(far); stack.push(near);
-            } else {
-                for tri in &self.tris[node.offset() as usize..node.offset() as usize + node.count()] {
-                    nt += 1;
-                    if let Some((t, ..)) = wr.hit::<2>(best_t, tri[0], tri[1], tri[2]) { if wr.kz == 2 { best_t = t; } }
-                }
-            }
-        }
-        (nv, nh, nt)
     }
 }
 

@@ -65,7 +65,7 @@ fn validate(bvh: &Bvh, input: &[[Vec3; 3]]) -> usize {
     let mut seen = vec![false; bvh.len()];
     let mut max_depth = 0;
     let mut stack = vec![(0usize, 0usize)];
-    let contains = |n: &Node, p: Vec3| (0..3).all(|a| n.min[a] <= p[a] && p[a] <= n.max[a]);
+    let contains = |n: &Node, p: Vec3| (0..3).all(|a| n.min()[a] <= p[a] && p[a] <= n.max()[a]);
     while let Some((i, depth)) = stack.pop() {
         let n = &bvh.nodes[i];
         max_depth = max_depth.max(depth);
@@ -107,7 +107,8 @@ fn node_is_32_bytes_and_bvh_is_shareable() {
 #[test]
 fn empty_input() {
     let bvh = Bvh::build(&[]);
-    assert!(bvh.is_empty() && bvh.len() == 0 && bvh.node_count() == 0);
+    assert!(bvh.is_empty() && bvh.node_count() == 0);
+    assert_eq!(bvh.len(), 0);
     assert_eq!(bvh.bounds(), Aabb::EMPTY);
     let r = Ray::new(Vec3::ZERO, Vec3::X);
     assert!(bvh.intersect(&r, f32::INFINITY).is_none());
