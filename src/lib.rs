@@ -8,6 +8,8 @@
 //! [`scene::Scene`]; [`accel::Bvh`] and the integrators borrow it; the
 //! [`film::Film`] collects samples and [`image`] writes them out.
 #![forbid(unsafe_code)]
+// `!(x > 0.0)` is the idiom that also rejects NaN; we use it on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
 pub mod camera;

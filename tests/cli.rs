@@ -5,7 +5,11 @@ use std::process::Command;
 
 fn eclat(args: &[&str], dir: &Path) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_eclat")).args(args).current_dir(dir).output().expect("run eclat");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
@@ -38,7 +42,25 @@ fn renders_builtin_cornell_box_to_exr_and_png() {
 fn renders_a_scene_file_with_overrides_and_layers() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "mini.pbrt", MINI);
-    let (code, _, err) = eclat(&["render", &f, "--spp", "2", "--integrator", "direct", "--sampler", "sobol", "--neumann", "2", "-o", "out.exr", "--threads", "1"], dir.path());
+    let (code, _, err) = eclat(
+        &[
+            "render",
+            &f,
+            "--spp",
+            "2",
+            "--integrator",
+            "direct",
+            "--sampler",
+            "sobol",
+            "--neumann",
+            "2",
+            "-o",
+            "out.exr",
+            "--threads",
+            "1",
+        ],
+        dir.path(),
+    );
     assert_eq!(code, 0, "{err}");
     let img = eclat::image::read_exr_rgb(&dir.path().join("out.exr")).unwrap();
     assert_eq!((img.width, img.height), (16, 16));

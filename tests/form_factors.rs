@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Form factors against Howell's catalogue of closed forms
 //! (C-11 parallel directly opposed rectangles, C-14 perpendicular rectangles
 //! with a common edge, the general parallel-rectangle formula), plus

@@ -13,7 +13,13 @@ use eclat::spectrum::Rgb;
 
 const SOLVERS: [Solver; 4] = [Solver::Jacobi, Solver::GaussSeidel, Solver::Southwell, Solver::Progressive];
 
-fn solve_scene(scene: &Scene, sub: Subdivision, method: FormFactorMethod, solver: Solver, tol: f64) -> (RadiosityMesh, Vec<Rgb>, eclat::radiosity::Solution) {
+fn solve_scene(
+    scene: &Scene,
+    sub: Subdivision,
+    method: FormFactorMethod,
+    solver: Solver,
+    tol: f64,
+) -> (RadiosityMesh, Vec<Rgb>, eclat::radiosity::Solution) {
     let mesh = RadiosityMesh::build(scene, sub).unwrap();
     let ff = FormFactors::new(&mesh, method, 1);
     let mut rows = SparseRows::from_source(&ff);
@@ -30,7 +36,13 @@ fn uniform_enclosure_is_e_over_one_minus_rho_for_every_solver() {
     let scene = furnace_scene(rho, e, 8, 1, 5, 1);
     let expected = e as f64 / (1.0 - rho as f64);
     for solver in SOLVERS {
-        let (_, b, sol) = solve_scene(&scene, Subdivision::Elements(6 * 36), FormFactorMethod::Analytic { visibility_rays: 0 }, solver, 1e-6);
+        let (_, b, sol) = solve_scene(
+            &scene,
+            Subdivision::Elements(6 * 36),
+            FormFactorMethod::Analytic { visibility_rays: 0 },
+            solver,
+            1e-6,
+        );
         assert!(sol.converged, "{solver:?} did not converge");
         for (i, v) in b.iter().enumerate() {
             let rel = (v.g as f64 - expected).abs() / expected;
@@ -45,12 +57,15 @@ fn cube_face_factors() -> (f64, f64) {
     let (x, y) = (1.0f64, 1.0f64);
     let (a, b) = (1.0 + x * x, 1.0 + y * y);
     let opposite = 2.0 / (std::f64::consts::PI * x * y)
-        * ((a * b / (1.0 + x * x + y * y)).sqrt().ln() + x * b.sqrt() * (x / b.sqrt()).atan() + y * a.sqrt() * (y / a.sqrt()).atan()
+        * ((a * b / (1.0 + x * x + y * y)).sqrt().ln()
+            + x * b.sqrt() * (x / b.sqrt()).atan()
+            + y * a.sqrt() * (y / a.sqrt()).atan()
             - x * x.atan()
             - y * y.atan());
     // Perpendicular with common edge: H = W = 1.
     let (h, w) = (1.0f64, 1.0f64);
-    let t1 = w * (1.0 / w).atan() + h * (1.0 / h).atan() - (h * h + w * w).sqrt() * (1.0 / (h * h + w * w).sqrt()).atan();
+    let t1 =
+        w * (1.0 / w).atan() + h * (1.0 / h).atan() - (h * h + w * w).sqrt() * (1.0 / (h * h + w * w).sqrt()).atan();
     let p = (1.0 + w * w) * (1.0 + h * h) / (1.0 + w * w + h * h);
     let q = w * w * (1.0 + w * w + h * h) / ((1.0 + w * w) * (w * w + h * h));
     let r = h * h * (1.0 + h * h + w * w) / ((1.0 + h * h) * (h * h + w * w));
@@ -123,8 +138,10 @@ fn floor_emitting_cube_hemicube_agrees_with_analytic() {
     walls.emission = None;
     scene.shapes = vec![ground, walls];
     let sub = Subdivision::MaxArea(4.0 / 36.0 + 1e-4);
-    let (_, a, _) = solve_scene(&scene, sub, FormFactorMethod::Analytic { visibility_rays: 0 }, Solver::GaussSeidel, 1e-9);
-    let (mesh, h, _) = solve_scene(&scene, sub, FormFactorMethod::Hemicube { resolution: 256 }, Solver::GaussSeidel, 1e-9);
+    let (_, a, _) =
+        solve_scene(&scene, sub, FormFactorMethod::Analytic { visibility_rays: 0 }, Solver::GaussSeidel, 1e-9);
+    let (mesh, h, _) =
+        solve_scene(&scene, sub, FormFactorMethod::Hemicube { resolution: 256 }, Solver::GaussSeidel, 1e-9);
     for i in 0..mesh.len() {
         let rel = (h[i].r - a[i].r).abs() / a[i].r;
         assert!(rel < 0.03, "element {i}: hemicube {} analytic {}", h[i].r, a[i].r);
@@ -151,7 +168,12 @@ fn solvers_agree_and_shooting_is_monotone() {
         assert!(sol.converged, "{solver:?}");
         if solver.is_shooting() {
             for w in sol.log.windows(2) {
-                assert!(w[1].residual <= w[0].residual * (1.0 + 1e-5), "{solver:?}: unshot energy rose {} -> {}", w[0].residual, w[1].residual);
+                assert!(
+                    w[1].residual <= w[0].residual * (1.0 + 1e-5),
+                    "{solver:?}: unshot energy rose {} -> {}",
+                    w[0].residual,
+                    w[1].residual
+                );
             }
         }
         results.push(sol.radiance);
@@ -160,7 +182,12 @@ fn solvers_agree_and_shooting_is_monotone() {
     // by about tol/(1-ρmax); compare the area-weighted power difference.
     let total: f64 = mesh.elements.iter().zip(&results[0]).map(|(e, b)| e.area as f64 * b.average() as f64).sum();
     for (k, r) in results.iter().enumerate().skip(1) {
-        let diff: f64 = mesh.elements.iter().zip(r.iter().zip(&results[0])).map(|(e, (a, b))| e.area as f64 * (a.average() - b.average()).abs() as f64).sum();
+        let diff: f64 = mesh
+            .elements
+            .iter()
+            .zip(r.iter().zip(&results[0]))
+            .map(|(e, (a, b))| e.area as f64 * (a.average() - b.average()).abs() as f64)
+            .sum();
         assert!(diff / total < 1e-3, "solver {:?} differs from Jacobi by {}", SOLVERS[k], diff / total);
     }
 }
@@ -171,7 +198,13 @@ fn solvers_agree_and_shooting_is_monotone() {
 #[test]
 fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
     let scene = cornell();
-    let (mesh, b, _) = solve_scene(&scene, Subdivision::Elements(3000), FormFactorMethod::Analytic { visibility_rays: 8 }, Solver::GaussSeidel, 1e-5);
+    let (mesh, b, _) = solve_scene(
+        &scene,
+        Subdivision::Elements(3000),
+        FormFactorMethod::Analytic { visibility_rays: 8 },
+        Solver::GaussSeidel,
+        1e-5,
+    );
     let world = World::new(&scene);
     let pt = PathIntegrator { max_depth: 65 };
     for (si, shape) in scene.shapes.iter().enumerate() {
@@ -189,7 +222,8 @@ fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
         let rad = sum / area;
         // Path tracer: area-uniform points on the shape's radiosity elements
         // (whose normals give the side that faces the scene).
-        let elems: Vec<&eclat::radiosity::Element> = mesh.elements.iter().filter(|e| mesh.patches[e.patch as usize].shape as usize == si).collect();
+        let elems: Vec<&eclat::radiosity::Element> =
+            mesh.elements.iter().filter(|e| mesh.patches[e.patch as usize].shape as usize == si).collect();
         let total: f32 = elems.iter().map(|e| e.area).sum();
         let n = 20_000u32;
         let mut vals = Vec::with_capacity(n as usize);

@@ -34,7 +34,12 @@ fn cornell_box_matches_tungsten() {
     let m = high.mean();
     for c in 0..3 {
         let rel = (m[c] - m_ref[c]).abs() / m_ref[c];
-        eprintln!("channel {c}: eclat {:.5} tungsten {:.5} ({:+.2} %)", m[c], m_ref[c], 100.0 * (m[c] - m_ref[c]) / m_ref[c]);
+        eprintln!(
+            "channel {c}: eclat {:.5} tungsten {:.5} ({:+.2} %)",
+            m[c],
+            m_ref[c],
+            100.0 * (m[c] - m_ref[c]) / m_ref[c]
+        );
         assert!(rel < 0.02, "channel {c} mean off by {:.2} %", 100.0 * rel);
     }
     let e_low = relative_mse(&low, &reference);

@@ -44,7 +44,8 @@ pub fn run(a: MergeArgs) -> Result<(), Failure> {
         };
         film::write_partial(&a.output, &merged, &meta).map_err(|e| Failure::runtime(e.to_string()))?;
     } else {
-        super::render::write_outputs(&merged, &a.output, a.exposure, !a.no_png).map_err(|e| Failure::runtime(e.to_string()))?;
+        super::render::write_outputs(&merged, &a.output, a.exposure, !a.no_png)
+            .map_err(|e| Failure::runtime(e.to_string()))?;
     }
     let b = merged.bounds();
     eprintln!("merged {} parts -> {} ({}x{} px)", a.parts.len(), a.output.display(), b.width(), b.height());

@@ -14,8 +14,9 @@ impl Bar {
             return Bar(ProgressBar::hidden());
         }
         let pb = ProgressBar::new(total);
-        let style = ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent:>3}% rows, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
+        let style =
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent:>3}% rows, ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar());
         pb.set_style(style);
         Bar(pb)
     }

@@ -175,17 +175,18 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
     if a.spp == 0 {
         return Err(Failure::input("--spp must be at least 1"));
     }
-    if !(a.tolerance > 0.0) {
+    if a.tolerance.is_nan() || a.tolerance <= 0.0 {
         return Err(Failure::input("--tolerance must be positive"));
     }
-    if !(a.overrelax > 0.0 && a.overrelax < 2.0) {
+    if a.overrelax.is_nan() || a.overrelax <= 0.0 || a.overrelax >= 2.0 {
         return Err(Failure::input("--overrelax must be in (0, 2)"));
     }
     let subdivision = a.mesh.subdivision()?;
     let method = a.mesh.method()?;
     let solver = solver_of(a.solver);
     let output = a.output.clone().unwrap_or_else(|| {
-        let stem = Path::new(&scene.film.filename).file_stem().and_then(|s| s.to_str()).unwrap_or("radiosity").to_string();
+        let stem =
+            Path::new(&scene.film.filename).file_stem().and_then(|s| s.to_str()).unwrap_or("radiosity").to_string();
         PathBuf::from(format!("{stem}-radiosity.exr"))
     });
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -257,7 +258,7 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         let snapshot_every = a.snapshot_every.filter(|&k| k > 0);
         let mut observer = |it: usize, sol: &eclat::radiosity::Solution| {
             let Some(k) = snapshot_every else { return };
-            if it % k != 0 || snapshot_err.is_some() {
+            if !it.is_multiple_of(k) || snapshot_err.is_some() {
                 return;
             }
             let b = sol.display_radiance(&mesh, solver == Solver::Progressive);

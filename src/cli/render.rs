@@ -88,7 +88,11 @@ pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 }
 
 fn parse_crop(s: &str) -> Result<[f32; 4], String> {
-    let v: Vec<f32> = s.split(',').map(|t| t.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| format!("expected x0,x1,y0,y1, got \"{s}\""))?;
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected x0,x1,y0,y1, got \"{s}\""))?;
     if v.len() != 4 || v.iter().any(|x| !(0.0..=1.0).contains(x)) || v[0] >= v[1] || v[2] >= v[3] {
         return Err(format!("crop window must be 4 numbers in [0,1] with x0<x1, y0<y1, got \"{s}\""));
     }
@@ -175,7 +179,10 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         return Err(Failure::input(format!("{}: unknown output format (use .exr, .png or .pfm)", output.display())));
     }
     if (partial || options.neumann_layers > 0) && ext != "exr" {
-        return Err(Failure::input(format!("{}: partial films and Neumann layers need an .exr output", output.display())));
+        return Err(Failure::input(format!(
+            "{}: partial films and Neumann layers need an .exr output",
+            output.display()
+        )));
     }
 
     let pool = rayon::ThreadPoolBuilder::new()
@@ -190,7 +197,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let write_err = |e: image::ImageError| Failure::runtime(e.to_string());
     let bounds: PixelBounds = film.bounds();
     if partial {
-        let meta = PartialMeta { sample_start: options.samples.start, sample_end: options.samples.end, seed: scene.sampler.seed, scene: name.clone() };
+        let meta = PartialMeta {
+            sample_start: options.samples.start,
+            sample_end: options.samples.end,
+            seed: scene.sampler.seed,
+            scene: name.clone(),
+        };
         film::write_partial(&output, &film, &meta).map_err(|e| Failure::runtime(e.to_string()))?;
     } else {
         write_outputs(&film, &output, a.exposure, !a.no_png).map_err(write_err)?;
@@ -219,7 +231,8 @@ pub fn write_outputs(film: &film::Film, output: &Path, exposure: f32, png: bool)
     let main = film.resolve();
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext == "exr" {
-        let layers: Vec<_> = film.layer_names().iter().enumerate().map(|(k, n)| (n.clone(), film.resolve_layer(k))).collect();
+        let layers: Vec<_> =
+            film.layer_names().iter().enumerate().map(|(k, n)| (n.clone(), film.resolve_layer(k))).collect();
         let b = film.bounds();
         image::write_exr(output, &main, &layers, (b.x0, b.y0), film.full_resolution())?;
         if png {

@@ -29,7 +29,12 @@ pub struct ViewFactorArgs {
 
 /// Shape-level factors of `shapes` (indices into the scene), returned as
 /// `(areas, matrix over the selected shapes, row sums over all shapes)`.
-pub fn shape_factors(mesh: &RadiosityMesh, rows: &dyn RowSource, n_shapes: usize, shapes: &[usize]) -> (Vec<f64>, Vec<Vec<f64>>, Vec<f64>) {
+pub fn shape_factors(
+    mesh: &RadiosityMesh,
+    rows: &dyn RowSource,
+    n_shapes: usize,
+    shapes: &[usize],
+) -> (Vec<f64>, Vec<Vec<f64>>, Vec<f64>) {
     let shape_of: Vec<usize> = mesh.elements.iter().map(|e| mesh.patches[e.patch as usize].shape as usize).collect();
     let mut area = vec![0.0f64; n_shapes];
     for (e, &s) in mesh.elements.iter().zip(&shape_of) {
@@ -65,7 +70,10 @@ pub fn run(a: ViewFactorArgs) -> Result<(), Failure> {
     let n_shapes = scene.shapes.len();
     let shapes: Vec<usize> = a.shapes.clone().unwrap_or_else(|| (0..n_shapes).collect());
     if let Some(&bad) = shapes.iter().find(|&&s| s >= n_shapes) {
-        return Err(Failure::input(format!("--shapes: shape {bad} does not exist (the scene has {n_shapes} shapes, 0..{})", n_shapes.saturating_sub(1))));
+        return Err(Failure::input(format!(
+            "--shapes: shape {bad} does not exist (the scene has {n_shapes} shapes, 0..{})",
+            n_shapes.saturating_sub(1)
+        )));
     }
     let subdivision = a.mesh.subdivision()?;
     let method = a.mesh.method()?;

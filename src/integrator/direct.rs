@@ -15,7 +15,14 @@ pub struct DirectIntegrator;
 
 impl DirectIntegrator {
     /// Radiance along `ray`; see [`super::Integrator::li`].
-    pub fn li(&self, world: &World, ray: Ray, stream: &mut SampleStream, layers: &mut [Rgb], rays: &mut RayCounts) -> Rgb {
+    pub fn li(
+        &self,
+        world: &World,
+        ray: Ray,
+        stream: &mut SampleStream,
+        layers: &mut [Rgb],
+        rays: &mut RayCounts,
+    ) -> Rgb {
         rays.closest += 1;
         let Some(hit) = world.intersect(&ray, f32::INFINITY) else { return Rgb::ZERO };
         let wo = -ray.d;
@@ -57,7 +64,11 @@ impl DirectIntegrator {
                 if let Some(h2) = world.intersect(&next, f32::INFINITY) {
                     if h2.light != u32::MAX {
                         let le = world.emitted(&h2, -wi);
-                        let w = if bs.specular { 1.0 } else { power_heuristic(bs.pdf, world.lights.pdf(h2.light, hit.p, h2.p)) };
+                        let w = if bs.specular {
+                            1.0
+                        } else {
+                            power_heuristic(bs.pdf, world.lights.pdf(h2.light, hit.p, h2.p))
+                        };
                         direct += bs.weight * le * w;
                     }
                 }

@@ -63,7 +63,14 @@ impl Integrator {
     /// Radiance arriving at the camera along `ray` (from direction `-ray.d`).
     /// `layers`, if not empty, receives the same estimate split by reflection count.
     #[inline]
-    pub fn li(&self, world: &World, ray: Ray, stream: &mut SampleStream, layers: &mut [Rgb], rays: &mut RayCounts) -> Rgb {
+    pub fn li(
+        &self,
+        world: &World,
+        ray: Ray,
+        stream: &mut SampleStream,
+        layers: &mut [Rgb],
+        rays: &mut RayCounts,
+    ) -> Rgb {
         match self {
             Integrator::Path(p) => p.li(world, ray, stream, layers, rays),
             Integrator::Direct(d) => d.li(world, ray, stream, layers, rays),

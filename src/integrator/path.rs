@@ -17,10 +17,16 @@ pub struct PathIntegrator {
     pub max_depth: u32,
 }
 
-
 impl PathIntegrator {
     /// Radiance along `ray`; see [`super::Integrator::li`].
-    pub fn li(&self, world: &World, mut ray: Ray, stream: &mut SampleStream, layers: &mut [Rgb], rays: &mut RayCounts) -> Rgb {
+    pub fn li(
+        &self,
+        world: &World,
+        mut ray: Ray,
+        stream: &mut SampleStream,
+        layers: &mut [Rgb],
+        rays: &mut RayCounts,
+    ) -> Rgb {
         let mut l = Rgb::ZERO;
         let mut beta = Rgb::ONE;
         let mut depth = 0u32;
@@ -114,4 +120,3 @@ impl PathIntegrator {
         l
     }
 }
-

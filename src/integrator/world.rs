@@ -76,7 +76,9 @@ impl<'a> World<'a> {
         let ns = if mesh.normals.is_empty() {
             ng
         } else {
-            let n = mesh.normals[ia as usize] * b0 + mesh.normals[ib as usize] * hit.b1 + mesh.normals[ic as usize] * hit.b2;
+            let n = mesh.normals[ia as usize] * b0
+                + mesh.normals[ib as usize] * hit.b1
+                + mesh.normals[ic as usize] * hit.b2;
             let n = n.normalize_or_zero();
             if n.dot(ng) < 0.0 {
                 ng = -ng;

@@ -91,7 +91,9 @@ impl LightSet {
                 let mut n = c.normalize();
                 if !shape.mesh.normals.is_empty() {
                     let [a, b, cc] = shape.mesh.indices[i];
-                    let ns = shape.mesh.normals[a as usize] + shape.mesh.normals[b as usize] + shape.mesh.normals[cc as usize];
+                    let ns = shape.mesh.normals[a as usize]
+                        + shape.mesh.normals[b as usize]
+                        + shape.mesh.normals[cc as usize];
                     if ns.dot(n) < 0.0 {
                         n = -n;
                     }

@@ -218,7 +218,16 @@ impl RadiosityMesh {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn add_patch(&mut self, shape: u32, poly: &[Vec3], normal: Vec3, area: f32, reflectance: Rgb, emission: Rgb, max_area: f32) {
+    fn add_patch(
+        &mut self,
+        shape: u32,
+        poly: &[Vec3],
+        normal: Vec3,
+        area: f32,
+        reflectance: Rgb,
+        emission: Rgb,
+        max_area: f32,
+    ) {
         let pi = self.patches.len() as u32;
         let e0 = self.elements.len() as u32;
         let v0 = self.vertices.len() as u32;
@@ -258,7 +267,9 @@ impl RadiosityMesh {
             }
             for j in 0..=n {
                 for i in 0..=(n - j) {
-                    let p = poly[0] + (poly[1] - poly[0]) * (i as f32 / n as f32) + (poly[2] - poly[0]) * (j as f32 / n as f32);
+                    let p = poly[0]
+                        + (poly[1] - poly[0]) * (i as f32 / n as f32)
+                        + (poly[2] - poly[0]) * (j as f32 / n as f32);
                     self.vertices.push(p);
                 }
             }

@@ -6,12 +6,12 @@
 //! [`form_factor`] (three ways), [`solve`] (gathering and shooting), then
 //! display and export.
 
-pub mod form_factor;
-pub mod mesh;
-pub mod solve;
-pub mod interpolate;
 pub mod display;
 pub mod export;
+pub mod form_factor;
+pub mod interpolate;
+pub mod mesh;
+pub mod solve;
 
 pub use form_factor::{group_factor, point_to_polygon, FormFactorMethod, FormFactors};
 pub use mesh::{Element, Patch, PatchGrid, RadiosityMesh, Subdivision};

@@ -211,7 +211,7 @@ pub fn solve(mesh: &RadiosityMesh, rows: &dyn RowSource, opts: &SolveOptions, ob
                 }
                 // Over-relaxation leaves (1-ω) of the shooter's residual; its B
                 // (which already includes its unshot part) is unchanged.
-                sol.unshot[i] = sol.unshot[i] * (1.0 - omega);
+                sol.unshot[i] *= 1.0 - omega;
                 // Exact total: O(n), no more than the shot itself.
                 let rel = residual_power(mesh, &sol.unshot) / emitted;
                 sol.log.push(ConvergenceRecord { iteration: it, residual: rel, time: t0.elapsed().as_secs_f64() });
@@ -309,9 +309,9 @@ impl SparseRows {
         }
         let mut fill = count.clone();
         let mut t = vec![(0u32, 0.0f64); self.entries.len()];
-        for i in 0..n {
+        for (i, &a) in area.iter().enumerate().take(n) {
             for &(j, f) in &self.entries[self.offsets[i]..self.offsets[i + 1]] {
-                t[fill[j as usize]] = (i as u32, area[i] as f64 * f as f64);
+                t[fill[j as usize]] = (i as u32, a as f64 * f as f64);
                 fill[j as usize] += 1;
             }
         }
@@ -320,6 +320,7 @@ impl SparseRows {
         let mut entries = Vec::with_capacity(self.entries.len());
         offsets.push(0);
         let mut acc: Vec<(u32, f64)> = Vec::new();
+        #[allow(clippy::needless_range_loop)]
         for i in 0..n {
             acc.clear();
             for &(j, f) in &self.entries[self.offsets[i]..self.offsets[i + 1]] {

@@ -32,7 +32,12 @@ impl SampleStream {
     /// index, independent of crop or tile).
     pub fn new(kind: SamplerKind, seed: u64, pixel: u64, sample_index: u32) -> SampleStream {
         let kind = if sample_index >= SOBOL_MAX_SAMPLES { SamplerKind::Independent } else { kind };
-        SampleStream { kind, key: mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15))), sample_index, dimension: 0 }
+        SampleStream {
+            kind,
+            key: mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15))),
+            sample_index,
+            dimension: 0,
+        }
     }
 
     /// Jumps to dimension `d` (used to give each path vertex a fixed block).
