@@ -34,9 +34,10 @@ impl DirectIntegrator {
         let wo_local = frame.to_local(wo);
         let bsdf = world.bsdf(&hit);
         stream.set_dimension(CAMERA_DIMENSIONS);
-        let u_select = stream.next_1d();
+        // One 4D set for the two 2D decisions, the next for the 1D ones.
         let u_light = stream.next_2d();
         let u_bsdf = stream.next_2d();
+        let u_select = stream.next_1d();
         let mut direct = Rgb::ZERO;
 
         // Light sampling.

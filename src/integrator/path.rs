@@ -65,9 +65,10 @@ impl PathIntegrator {
             let wo_local = frame.to_local(wo);
             let bsdf = world.bsdf(&hit);
             stream.set_dimension(CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE);
-            let u_select = stream.next_1d();
+            // One 4D set for the two 2D decisions, the next for the 1D ones.
             let u_light = stream.next_2d();
             let u_bsdf = stream.next_2d();
+            let u_select = stream.next_1d();
             let u_rr = stream.next_1d();
 
             // Next-event estimation: sample a light, trace a shadow ray.

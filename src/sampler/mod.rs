@@ -7,24 +7,33 @@
 use crate::math::Vec2;
 use crate::scene::SamplerKind;
 
-/// Dimensions used by the camera (film position) before the first bounce.
-pub const CAMERA_DIMENSIONS: u32 = 2;
-/// Dimensions reserved per path vertex, so that a dimension means the same
-/// thing on every path (which keeps low-discrepancy strata aligned).
+/// Dimensions used by the camera (film position; one set of four).
+pub const CAMERA_DIMENSIONS: u32 = 4;
+/// Dimensions reserved per path vertex (two sets of four), so that a
+/// dimension means the same thing on every path, which keeps the
+/// low-discrepancy strata aligned.
 pub const DIMENSIONS_PER_BOUNCE: u32 = 8;
 
 /// Longest Owen-scrambled Sobol sequence `sobol_burley` provides (2^16).
 const SOBOL_MAX_SAMPLES: u32 = 1 << 16;
-/// Dimensions `sobol_burley` provides per seed.
-const SOBOL_DIMENSIONS: u32 = 256;
+/// Four-dimensional sets `sobol_burley` provides per seed.
+const SOBOL_SETS: u32 = sobol_burley::NUM_DIMENSION_SETS_4D;
 
 /// The random-number source of one camera sample.
+///
+/// Values are drawn four dimensions at a time (`sobol_burley::sample_4d`
+/// computes a set with SIMD for about the cost of one dimension) and handed
+/// out one by one; [`SampleStream::set_dimension`] jumps to a set boundary.
 #[derive(Clone, Copy, Debug)]
 pub struct SampleStream {
     kind: SamplerKind,
     key: u64,
     sample_index: u32,
+    /// Next dimension to hand out.
     dimension: u32,
+    /// Values of the current set of four, and which set they belong to.
+    buf: [f32; 4],
+    buf_set: u32,
 }
 
 impl SampleStream {
@@ -37,6 +46,8 @@ impl SampleStream {
             key: mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15))),
             sample_index,
             dimension: 0,
+            buf: [0.0; 4],
+            buf_set: u32::MAX,
         }
     }
 
@@ -51,23 +62,36 @@ impl SampleStream {
         self.dimension
     }
 
+    /// Computes the four values of dimension set `set`.
+    #[inline]
+    fn fill(&mut self, set: u32) {
+        self.buf = match self.kind {
+            SamplerKind::Sobol => {
+                // Beyond the sets one seed offers, re-seed: a fresh, independent scramble.
+                let seed = (mix64(self.key ^ (set / SOBOL_SETS) as u64) >> 32) as u32;
+                sobol_burley::sample_4d(self.sample_index, set % SOBOL_SETS, seed)
+            }
+            SamplerKind::Independent => {
+                let h0 = mix64(self.key ^ mix64(((self.sample_index as u64) << 32) | set as u64));
+                let h1 = mix64(h0);
+                // 24 random bits each → exactly representable f32 in [0, 1).
+                let f = |h: u64| (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32);
+                [f(h0), f(h0 << 24), f(h1), f(h1 << 24)]
+            }
+        };
+        self.buf_set = set;
+    }
+
     /// Next value in `[0, 1)`.
     #[inline]
     pub fn next_1d(&mut self) -> f32 {
         let d = self.dimension;
         self.dimension += 1;
-        match self.kind {
-            SamplerKind::Sobol => {
-                // Beyond 256 dimensions, re-seed: a fresh, independent scramble.
-                let seed = (mix64(self.key ^ (d / SOBOL_DIMENSIONS) as u64) >> 32) as u32;
-                sobol_burley::sample(self.sample_index, d % SOBOL_DIMENSIONS, seed)
-            }
-            SamplerKind::Independent => {
-                let h = mix64(self.key ^ mix64(((self.sample_index as u64) << 32) | d as u64));
-                // 24 random bits → exactly representable f32 in [0, 1).
-                (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
-            }
+        let set = d / 4;
+        if set != self.buf_set {
+            self.fill(set);
         }
+        self.buf[(d % 4) as usize]
     }
 
     /// Next pair of values in `[0, 1)²`.
