@@ -5,7 +5,11 @@ use std::process::Command;
 
 fn eclat(args: &[&str], dir: &Path) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_eclat")).args(args).current_dir(dir).output().expect("run eclat");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 /// A closed unit box of six inward-facing quads (one shape each, normals
@@ -31,7 +35,20 @@ fn radiosity_writes_image_mesh_log_and_snapshots() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (code, _, err) = eclat(
-        &["radiosity", "--elements", "300", "--resolution", "32x32", "--ply", "lit.ply", "--snapshot-every", "50", "-o", "rad.exr", "-q"],
+        &[
+            "radiosity",
+            "--elements",
+            "300",
+            "--resolution",
+            "32x32",
+            "--ply",
+            "lit.ply",
+            "--snapshot-every",
+            "50",
+            "-o",
+            "rad.exr",
+            "-q",
+        ],
         d,
     );
     assert_eq!(code, 0, "{err}");
@@ -57,7 +74,23 @@ fn every_solver_and_method_runs_from_the_command_line() {
         for ff in ["analytic", "hemicube", "quadrature"] {
             let out = format!("{solver}-{ff}.exr");
             let (code, _, err) = eclat(
-                &["radiosity", "box.pbrt", "--solver", solver, "--form-factor", ff, "--hemicube-res", "64", "--elements", "96", "--tolerance", "1e-5", "-o", &out, "-q"],
+                &[
+                    "radiosity",
+                    "box.pbrt",
+                    "--solver",
+                    solver,
+                    "--form-factor",
+                    ff,
+                    "--hemicube-res",
+                    "64",
+                    "--elements",
+                    "96",
+                    "--tolerance",
+                    "1e-5",
+                    "-o",
+                    &out,
+                    "-q",
+                ],
                 dir.path(),
             );
             assert_eq!(code, 0, "{solver}/{ff}: {err}");
@@ -103,20 +136,23 @@ fn radiosity_bad_input_is_reported_not_panicked() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // No emitter: runs, warns, black image without NaN.
-    std::fs::write(d.join("dark.pbrt"), CLOSED_BOX.replace("AreaLightSource \"diffuse\" \"rgb L\" [1 1 1]", "")).unwrap();
+    std::fs::write(d.join("dark.pbrt"), CLOSED_BOX.replace("AreaLightSource \"diffuse\" \"rgb L\" [1 1 1]", ""))
+        .unwrap();
     let (code, _, err) = eclat(&["radiosity", "dark.pbrt", "--elements", "50", "-o", "dark.exr", "-q"], d);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("no light") || err.contains("no emitters"), "{err}");
     let img = eclat::image::read_exr_rgb(&d.join("dark.exr")).unwrap();
     assert!(img.data.iter().all(|p| p.is_finite() && p.is_black()));
     // Zero-area and degenerate triangles: dropped with a warning.
-    let degenerate = CLOSED_BOX.to_string() + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 1 1 2 2 2] \"integer indices\" [0 1 2]\n";
+    let degenerate = CLOSED_BOX.to_string()
+        + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 1 1 2 2 2] \"integer indices\" [0 1 2]\n";
     std::fs::write(d.join("deg.pbrt"), degenerate).unwrap();
     let (code, _, err) = eclat(&["radiosity", "deg.pbrt", "--elements", "50", "-o", "deg.exr", "-q"], d);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("warning"), "{err}");
     // Non-planar bilinear quad: split into triangles, reported.
-    let warped = CLOSED_BOX.to_string() + "Shape \"bilinearmesh\" \"point3 P\" [0.2 0.2 0.2  0.8 0.2 0.2  0.2 0.2 0.8  0.8 0.6 0.8]\n";
+    let warped = CLOSED_BOX.to_string()
+        + "Shape \"bilinearmesh\" \"point3 P\" [0.2 0.2 0.2  0.8 0.2 0.2  0.2 0.2 0.8  0.8 0.6 0.8]\n";
     std::fs::write(d.join("warp.pbrt"), warped).unwrap();
     let (code, _, err) = eclat(&["radiosity", "warp.pbrt", "--elements", "80", "-o", "warp.exr", "-q"], d);
     assert_eq!(code, 0, "{err}");
