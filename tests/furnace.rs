@@ -63,3 +63,42 @@ fn direct_gives_two_terms() {
 fn furnace_detects_a_missing_bounce() {
     check(0.7, 2.0, 3, IntegratorKind::Path, SamplerKind::Sobol, series(0.7, 2.0, 2));
 }
+
+/// An ideal mirror of reflectance 0.5 facing the camera reflects an emitter
+/// behind the camera: every pixel is exactly 0.5·Le (path and direct).
+#[test]
+fn mirror_reflects_emitter_scaled_by_reflectance() {
+    use eclat::geometry::TriangleMesh;
+    use eclat::material::Material;
+    use eclat::math::Vec3;
+    use eclat::scene::{AreaEmission, NamedMaterial, Shape};
+    use eclat::spectrum::Rgb;
+    let quad = |z: f32, half: f32, facing_minus_z: bool| {
+        let mut m = TriangleMesh::default();
+        m.positions = vec![Vec3::new(-half, -half, z), Vec3::new(half, -half, z), Vec3::new(half, half, z), Vec3::new(-half, half, z)];
+        m.indices = if facing_minus_z { vec![[0, 2, 1], [0, 3, 2]] } else { vec![[0, 1, 2], [0, 2, 3]] };
+        m
+    };
+    for kind in [IntegratorKind::Path, IntegratorKind::Direct] {
+        let mut scene = furnace_scene(0.5, 1.0, 8, 4, 5, 1);
+        scene.materials = vec![
+            NamedMaterial { name: "mirror".into(), material: Material::Mirror { reflectance: Rgb::splat(0.5) } },
+            NamedMaterial { name: "black".into(), material: Material::Diffuse { reflectance: Rgb::ZERO } },
+        ];
+        scene.shapes = vec![
+            Shape { mesh: quad(2.0, 10.0, true), material: 0, emission: None, origin: "mirror".into() },
+            Shape {
+                mesh: quad(-2.0, 100.0, false),
+                material: 1,
+                emission: Some(AreaEmission { radiance: Rgb::new(3.0, 2.0, 1.0), two_sided: false }),
+                origin: "light".into(),
+            },
+        ];
+        scene.camera.fov_degrees = 40.0;
+        scene.integrator.kind = kind;
+        let (film, _) = render(&scene, &RenderOptions::full(&scene), &NoProgress);
+        for p in &film.resolve().data {
+            assert!((p.r - 1.5).abs() < 1e-4 && (p.g - 1.0).abs() < 1e-4 && (p.b - 0.5).abs() < 1e-4, "{kind:?}: {p:?}");
+        }
+    }
+}

@@ -253,3 +253,27 @@ fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
         assert!((rad - mean).abs() <= 0.03 * mean + 4.0 * se, "shape {si}: {rel}");
     }
 }
+
+/// The radiosity image of the shared Cornell box from its camera against
+/// Tungsten's path-traced reference: per-channel means within 2 %.
+#[test]
+fn cornell_box_radiosity_image_matches_tungsten_means() {
+    let (Some(scene_path), Some(reference)) = (shared("cornell-box/scene-v4.pbrt"), shared("cornell-box/TungstenRender.exr")) else {
+        eprintln!("skipped: shared scenes not present");
+        return;
+    };
+    let mut scene = eclat::scene::load(&scene_path).unwrap();
+    scene.film.xresolution = 128;
+    scene.film.yresolution = 128;
+    let (mesh, b, _) = solve_scene(&scene, Subdivision::Elements(1500), FormFactorMethod::Hemicube { resolution: 128 }, Solver::Progressive, 1e-4);
+    let v = eclat::radiosity::interpolate::vertex_radiance(&mesh, &b);
+    let view = eclat::radiosity::display::SolutionView::new(&mesh, &b, &v);
+    let img = eclat::radiosity::display::render_solution(&scene, &view, false, 4).resolve();
+    let reference = eclat::image::read_exr_rgb(&reference).unwrap().downsample_box(8);
+    let (m, r) = (img.mean(), reference.mean());
+    let rel_mse = eclat::image::relative_mse(&img, &reference);
+    eprintln!("radiosity image means {m:?} vs Tungsten {r:?}, relative MSE {rel_mse:.4}");
+    for c in 0..3 {
+        assert!((m[c] - r[c]).abs() < 0.02 * r[c], "channel {c}: {} vs {}", m[c], r[c]);
+    }
+}
