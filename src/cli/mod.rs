@@ -2,6 +2,7 @@
 
 mod compare;
 mod convert;
+mod info;
 mod merge;
 mod progress;
 mod radiosity;
@@ -32,6 +33,8 @@ enum Command {
     Radiosity(radiosity::RadiosityArgs),
     /// Shape-to-shape view (configuration) factors with visibility.
     ViewFactor(view_factor::ViewFactorArgs),
+    /// Describe a scene: shapes, triangles, materials, lights, camera, settings, warnings.
+    Info(info::InfoArgs),
 }
 
 /// A failure with the exit code it maps to.
@@ -69,6 +72,7 @@ pub fn run() -> i32 {
         Command::Compare(a) => compare::run(a),
         Command::Radiosity(a) => radiosity::run(a),
         Command::ViewFactor(a) => view_factor::run(a),
+        Command::Info(a) => info::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -45,7 +45,7 @@ impl DirectIntegrator {
             if let Some(ls) = world.lights.sample(hit.p, u_select, u_light) {
                 let wi_local = frame.to_local(ls.wi);
                 let f = bsdf.eval(wo_local, wi_local);
-                if ls.wi.dot(ng) > 0.0 && !f.is_black() {
+                if (ls.wi.dot(ng) > 0.0) == (wi_local.z > 0.0) && !f.is_black() {
                     let (shadow, t_max) = spawn_ray_to(hit.p, ng, ls.p, ls.n);
                     rays.shadow += 1;
                     if !world.occluded(&shadow, t_max) {
@@ -59,7 +59,7 @@ impl DirectIntegrator {
         // BSDF sampling.
         if let Some(bs) = bsdf.sample(wo_local, u_bsdf) {
             let wi = frame.to_world(bs.wi);
-            if wi.dot(ng) > 0.0 {
+            if (wi.dot(ng) > 0.0) == (bs.wi.z > 0.0) {
                 rays.closest += 1;
                 let next = Ray::new(offset_ray_origin(hit.p, ng, wi), wi);
                 if let Some(h2) = world.intersect(&next, f32::INFINITY) {

@@ -75,8 +75,9 @@ impl PathIntegrator {
             if !bsdf.is_specular() {
                 if let Some(ls) = world.lights.sample(hit.p, u_select, u_light) {
                     let wi_local = frame.to_local(ls.wi);
-                    // Reject directions on the other side of the geometric surface (no leaks).
-                    if ls.wi.dot(ng) > 0.0 {
+                    // The geometric and shading normals must agree on which side
+                    // wi is (reflection vs transmission): no light leaks.
+                    if (ls.wi.dot(ng) > 0.0) == (wi_local.z > 0.0) {
                         let f = bsdf.eval(wo_local, wi_local);
                         if !f.is_black() {
                             let (shadow, t_max) = spawn_ray_to(hit.p, ng, ls.p, ls.n);
@@ -96,8 +97,8 @@ impl PathIntegrator {
             // Continue the path by sampling the BSDF.
             let Some(bs) = bsdf.sample(wo_local, u_bsdf) else { break };
             let wi = frame.to_world(bs.wi);
-            if wi.dot(ng) <= 0.0 {
-                break; // shading normal sent the path under the surface
+            if (wi.dot(ng) > 0.0) != (bs.wi.z > 0.0) {
+                break; // shading and geometric normals disagree on the side
             }
             beta *= bs.weight;
             if beta.is_black() {

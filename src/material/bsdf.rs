@@ -29,10 +29,79 @@ pub struct BsdfSample {
     pub wi: Vec3,
     /// `f(wo, wi) |cos θi| / pdf`: the throughput multiplier.
     pub weight: Rgb,
-    /// Solid-angle pdf (meaningless, set to 1, for Dirac lobes).
+    /// Solid-angle pdf; for Dirac lobes, the discrete probability of the
+    /// chosen lobe (1 when there is only one) and never used for MIS.
     pub pdf: f32,
     /// True for a Dirac lobe: light sampling cannot reach it, MIS does not apply.
     pub specular: bool,
+    /// True when `wi` is on the other side of the surface (`wi.z` and `wo.z`
+    /// have opposite signs).
+    pub transmission: bool,
+    /// Relative index of refraction crossed by a transmission (pbrt-v4
+    /// `BSDFSample::eta`: `η_wi-side / η_wo-side`); 1 for reflection and for
+    /// non-refracting transmission.
+    pub eta: f32,
+}
+
+impl BsdfSample {
+    /// A reflection sample (`transmission = false`, `eta = 1`).
+    #[inline]
+    pub fn reflection(wi: Vec3, weight: Rgb, pdf: f32, specular: bool) -> BsdfSample {
+        BsdfSample { wi, weight, pdf, specular, transmission: false, eta: 1.0 }
+    }
+}
+
+/// Lobe kinds of a BSDF, as pbrt-v4 `BxDFFlags` (a small bit set).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct BsdfFlags(pub u8);
+
+impl BsdfFlags {
+    /// No lobes (black).
+    pub const UNSET: BsdfFlags = BsdfFlags(0);
+    /// Has reflection lobes.
+    pub const REFLECTION: BsdfFlags = BsdfFlags(1);
+    /// Has transmission lobes.
+    pub const TRANSMISSION: BsdfFlags = BsdfFlags(2);
+    /// Has diffuse lobes.
+    pub const DIFFUSE: BsdfFlags = BsdfFlags(4);
+    /// Has glossy (non-Dirac, non-diffuse) lobes.
+    pub const GLOSSY: BsdfFlags = BsdfFlags(8);
+    /// Has Dirac lobes.
+    pub const SPECULAR: BsdfFlags = BsdfFlags(16);
+
+    /// True when every bit of `other` is set in `self`.
+    #[inline]
+    pub fn contains(self, other: BsdfFlags) -> bool {
+        self.0 & other.0 == other.0
+    }
+    /// True when reflection lobes are present.
+    #[inline]
+    pub fn is_reflective(self) -> bool {
+        self.contains(BsdfFlags::REFLECTION)
+    }
+    /// True when transmission lobes are present.
+    #[inline]
+    pub fn is_transmissive(self) -> bool {
+        self.contains(BsdfFlags::TRANSMISSION)
+    }
+    /// True when some lobe is not Dirac (light sampling is useful): pbrt `IsNonSpecular`.
+    #[inline]
+    pub fn is_non_specular(self) -> bool {
+        self.0 & (BsdfFlags::DIFFUSE.0 | BsdfFlags::GLOSSY.0) != 0
+    }
+    /// True when there is a Dirac lobe.
+    #[inline]
+    pub fn is_specular(self) -> bool {
+        self.contains(BsdfFlags::SPECULAR)
+    }
+}
+
+impl std::ops::BitOr for BsdfFlags {
+    type Output = BsdfFlags;
+    #[inline]
+    fn bitor(self, o: BsdfFlags) -> BsdfFlags {
+        BsdfFlags(self.0 | o.0)
+    }
 }
 
 impl Bsdf {
@@ -40,6 +109,16 @@ impl Bsdf {
     #[inline]
     pub fn is_specular(&self) -> bool {
         matches!(self, Bsdf::Mirror { .. })
+    }
+
+    /// Lobe kinds of this BSDF.
+    #[inline]
+    pub fn flags(&self) -> BsdfFlags {
+        match self {
+            Bsdf::Diffuse { reflectance } if reflectance.is_black() => BsdfFlags::UNSET,
+            Bsdf::Diffuse { .. } => BsdfFlags::REFLECTION | BsdfFlags::DIFFUSE,
+            Bsdf::Mirror { .. } => BsdfFlags::REFLECTION | BsdfFlags::SPECULAR,
+        }
     }
 
     /// `f(wo, wi)`; zero for Dirac lobes and for transmission.
@@ -86,10 +165,10 @@ impl Bsdf {
                     return None;
                 }
                 // f cos / pdf = (R/π) cos / (cos/π) = R.
-                Some(BsdfSample { wi, weight: reflectance, pdf, specular: false })
+                Some(BsdfSample::reflection(wi, reflectance, pdf, false))
             }
             Bsdf::Mirror { reflectance } => {
-                Some(BsdfSample { wi: Vec3::new(-wo.x, -wo.y, wo.z), weight: reflectance, pdf: 1.0, specular: true })
+                Some(BsdfSample::reflection(Vec3::new(-wo.x, -wo.y, wo.z), reflectance, 1.0, true))
             }
         }
     }

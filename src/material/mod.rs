@@ -5,7 +5,16 @@
 //! both directions pointing away from the surface).
 
 mod bsdf;
-pub use bsdf::{Bsdf, BsdfSample};
+mod conductor;
+mod dielectric;
+pub mod fresnel;
+pub mod microfacet;
+mod transmission;
+pub use bsdf::{Bsdf, BsdfFlags, BsdfSample};
+pub use conductor::RoughConductor;
+pub use dielectric::{Dielectric, ThinDielectric};
+pub use microfacet::{roughness_to_alpha, TrowbridgeReitz};
+pub use transmission::DiffuseTransmission;
 
 use crate::spectrum::Rgb;
 

@@ -12,7 +12,7 @@
 //!
 //! | | directives / types |
 //! |---|---|
-//! | supported | `Identity` `Translate` `Scale` `Rotate` `LookAt` `Transform` `ConcatTransform` `CoordinateSystem` `CoordSysTransform` `ActiveTransform` `TransformTimes` `AttributeBegin/End` `Attribute` ("shape", "light", "material") `ReverseOrientation` `Camera "perspective"` `Film "rgb"` `Sampler` `Integrator "path"` (and our `"direct"`) `PixelFilter` (box, triangle, gaussian) `Accelerator` `WorldBegin` `Material`/`MakeNamedMaterial`/`NamedMaterial` (diffuse; smooth conductor as a mirror) `AreaLightSource "diffuse"` `Shape` (trianglemesh, bilinearmesh) `Include` `Import` |
+//! | supported | `Identity` `Translate` `Scale` `Rotate` `LookAt` `Transform` `ConcatTransform` `CoordinateSystem` `CoordSysTransform` `ActiveTransform` `TransformTimes` `AttributeBegin/End` `Attribute` ("shape", "light", "material") `ReverseOrientation` `Camera "perspective"` `Film "rgb"` `Sampler` `Integrator "path"` (and our `"direct"`) `PixelFilter` (box, triangle, gaussian) `Accelerator` `WorldBegin` `Material`/`MakeNamedMaterial`/`NamedMaterial` (diffuse; smooth conductor as a mirror) `AreaLightSource "diffuse"` `Shape` (trianglemesh, bilinearmesh, plymesh: ascii/binary/gzipped PLY via [`ply`]) `Include` `Import` |
 //! | accepted with a warning | `TransformBegin/End` (deprecated; as `AttributeBegin/End` like pbrt-v4) `WorldEnd` `Option` `ColorSpace` other than srgb, `MakeNamedMedium`, `MediumInterface ""`, `Attribute` "medium"/"texture", films gbuffer/spectral, samplers halton/pmj02bn/stratified (rendered with Sobol), integrators volpath/bdpt/mlt/sppm/lightpath/simplepath/simplevolpath/randomwalk (rendered with path), filters mitchell/lanczos (gaussian), unused parameters and unsupported ones that change the image |
 //! | rejected | `Texture`, `LightSource`, object instancing, media, other cameras, rough conductors and all other materials, other shapes, spectral/blackbody/texture parameters where only RGB is supported |
 
@@ -20,6 +20,7 @@ mod builtin;
 mod error;
 mod model;
 mod pbrt;
+pub mod ply;
 
 pub use builtin::{builtin, builtin_names};
 pub use error::SceneError;

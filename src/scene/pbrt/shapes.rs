@@ -1,11 +1,14 @@
-//! `Shape` directives: triangle and bilinear-patch meshes, brought to world
-//! space with pbrt's orientation rules baked in.
+//! `Shape` directives: triangle and bilinear-patch meshes and PLY files,
+//! brought to world space with pbrt's orientation rules baked in.
+
+use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DVec3, Vec2, Vec3};
 
 use super::params::{PType, Param, ParamList};
 use super::{transform, Loc, Result};
 use crate::geometry::TriangleMesh;
+use crate::scene::{ply, SceneError};
 
 /// Object-space mesh data, validated.
 struct RawMesh {
@@ -27,7 +30,8 @@ pub(super) fn make_mesh(
     let raw = match ty {
         "trianglemesh" => indexed_mesh(p, 3, loc, warnings)?,
         "bilinearmesh" => indexed_mesh(p, 4, loc, warnings)?,
-        "plymesh" | "sphere" | "disk" | "cylinder" | "loopsubdiv" | "curve" | "cone" | "paraboloid" | "hyperboloid" => {
+        "plymesh" => ply_mesh(p, loc, warnings)?,
+        "sphere" | "disk" | "cylinder" | "loopsubdiv" | "curve" | "cone" | "paraboloid" | "hyperboloid" => {
             return Err(loc.error(format!("shape {ty:?} is not supported yet")));
         }
         _ => return Err(loc.error(format!("unknown shape {ty:?}"))),
@@ -45,6 +49,42 @@ pub(super) fn make_mesh(
         Some(raw) => to_world(raw, ty, ctm, reverse_orientation, loc, warnings),
         None => Ok(None),
     }
+}
+
+/// Directory that relative file names of a shape declared at `loc` are
+/// resolved against: that of the file containing the directive.
+fn base_dir(loc: &Loc) -> PathBuf {
+    Path::new(&*loc.file).parent().map(Path::to_path_buf).unwrap_or_default()
+}
+
+/// `Shape "plymesh"`: reads `string filename` (relative to the directory of
+/// the file declaring the shape).
+fn ply_mesh(p: &ParamList, loc: &Loc, warnings: &mut Vec<String>) -> Result<Option<RawMesh>> {
+    let Some((fname, _)) = p.string_opt("filename")? else {
+        return Err(loc.error("plymesh needs a \"string filename\" parameter"));
+    };
+    if let Some(q) = p.find("displacement", &[PType::Float, PType::Texture])? {
+        warnings.push(q.loc.warning("\"displacement\" is not supported; the mesh is not displaced"));
+    }
+    p.ignore(&["edgelength"]);
+    let path = Path::new(&fname);
+    let path = if path.is_absolute() { path.to_path_buf() } else { base_dir(loc).join(path) };
+    let mesh = ply::read_ply(&path).map_err(|e| {
+        let reason = match e {
+            SceneError::Io { message, .. } => message,
+            other => other.to_string(),
+        };
+        SceneError::Io { path: loc.to_string(), message: format!("cannot read PLY {fname:?}: {reason}") }
+    })?;
+    for w in &mesh.warnings {
+        warnings.push(loc.warning(format!("PLY {fname:?}: {w}")));
+    }
+    if mesh.positions.is_empty() || mesh.indices.is_empty() {
+        warnings.push(loc.warning(format!("PLY {fname:?} has no triangles; skipped")));
+        return Ok(None);
+    }
+    let n = mesh.normals.iter().map(|v| v.as_dvec3()).collect();
+    Ok(Some(RawMesh { p: mesh.positions.iter().map(|v| v.as_dvec3()).collect(), n, uv: mesh.uvs, tris: mesh.indices }))
 }
 
 fn triples(q: &Param) -> Vec<DVec3> {

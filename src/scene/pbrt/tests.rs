@@ -312,7 +312,7 @@ fn block_errors() {
     assert_eq!(err(&scene("", "Shape \"sphere\"\n")), "t.pbrt:3:1: shape \"sphere\" is not supported yet");
     assert_eq!(
         err(&scene("", "Shape \"plymesh\" \"string filename\" \"a.ply\"\n")),
-        "t.pbrt:3:1: shape \"plymesh\" is not supported yet"
+        "t.pbrt:3:1: cannot read PLY \"a.ply\": No such file or directory"
     );
     assert_eq!(
         err(&scene("", "MediumInterface \"fog\" \"\"\n")),
