@@ -336,15 +336,21 @@ fn loads_the_veach_bidir_meshes() {
 }
 
 #[test]
-fn veach_bidir_scene_fails_on_its_unsupported_material() {
+fn veach_bidir_scene_loads_or_names_its_unsupported_material() {
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes/veach-bidir/scene-v4.pbrt"));
     if !path.exists() {
         return;
     }
-    let e = scene::load(path).unwrap_err().to_string();
-    // Either the glass or the rough conductor is named, at its directive.
-    assert!(e.contains("scene-v4.pbrt:") && (e.contains("dielectric") || e.contains("conductor")), "{e}");
-    assert!(!e.contains("plymesh") && !e.contains("PLY"), "{e}");
+    match scene::load(path) {
+        // Once glass and rough conductors are supported, the whole scene loads.
+        Ok(s) => assert!(s.shapes.len() >= 12 && s.triangle_count() > 10_000),
+        Err(e) => {
+            let e = e.to_string();
+            // Either the glass or the rough conductor is named, at its directive.
+            assert!(e.contains("scene-v4.pbrt:") && (e.contains("dielectric") || e.contains("conductor")), "{e}");
+            assert!(!e.contains("plymesh") && !e.contains("PLY"), "{e}");
+        }
+    }
 }
 
 #[test]

@@ -161,9 +161,9 @@ pub(crate) fn area_to_polygon(gi: &Geo, gj: &Geo, m: usize) -> f64 {
 /// Row `i` by the analytic method.
 pub(super) fn row(ff: &FormFactors, i: usize, rays: u32, out: &mut Vec<(u32, f32)>) {
     let gi = &ff.geo[i];
-    for j in 0..ff.geo.len() {
+    super::for_each_target(ff.geo.len(), out, |j| {
         if !ff.pair_faces(i, j) {
-            continue;
+            return None;
         }
         let gj = &ff.geo[j];
         let ratio = gi.center.distance(gj.center) / gi.diam.max(gj.diam);
@@ -171,10 +171,8 @@ pub(super) fn row(ff: &FormFactors, i: usize, rays: u32, out: &mut Vec<(u32, f32
         if f > 0.0 && rays > 0 {
             f *= visible_fraction(ff, i, j, rays);
         }
-        if f > 0.0 {
-            out.push((j as u32, f as f32));
-        }
-    }
+        (f > 0.0).then_some(f as f32)
+    });
 }
 
 /// Fraction of `rays` shadow rays between stratified points of elements `i`

@@ -431,3 +431,42 @@ mod tests {
         }
     }
 }
+
+/// Rows longer than this are split over rayon tasks (shooting computes one
+/// row at a time on large meshes; stored matrices are already parallel over rows).
+const PARALLEL_ROW: usize = 8192;
+
+/// Pushes `(j, f(j))` for every `j` in `0..n` where `f` gives a factor, in
+/// increasing `j` (so the row is the same for any thread count).
+fn for_each_target(n: usize, out: &mut Vec<(u32, f32)>, f: impl Fn(usize) -> Option<f32> + Sync) {
+    if n < PARALLEL_ROW {
+        out.extend((0..n).filter_map(|j| f(j).map(|v| (j as u32, v))));
+        return;
+    }
+    use rayon::prelude::*;
+    let chunks: Vec<Vec<(u32, f32)>> = (0..n)
+        .into_par_iter()
+        .chunks(2048)
+        .map(|js| js.into_iter().filter_map(|j| f(j).map(|v| (j as u32, v))).collect())
+        .collect();
+    for c in chunks {
+        out.extend_from_slice(&c);
+    }
+}
+
+#[cfg(test)]
+mod row_split_tests {
+    use super::*;
+
+    #[test]
+    fn parallel_rows_equal_sequential_ones() {
+        let f = |j: usize| if j % 3 == 0 { Some(j as f32 * 0.5) } else { None };
+        let expected: Vec<(u32, f32)> = (0..20_000).filter_map(|j| f(j).map(|v| (j as u32, v))).collect();
+        let mut out = Vec::new();
+        for_each_target(20_000, &mut out, f);
+        assert_eq!(out, expected);
+        let mut small = Vec::new();
+        for_each_target(10, &mut small, f);
+        assert_eq!(small, expected[..4].to_vec());
+    }
+}

@@ -65,15 +65,13 @@ impl Rect {
 /// Row `i` by quadrature.
 pub(super) fn row(ff: &FormFactors, i: usize, out: &mut Vec<(u32, f32)>) {
     let gi = &ff.geo[i];
-    for j in 0..ff.geo.len() {
+    super::for_each_target(ff.geo.len(), out, |j| {
         if !ff.pair_faces(i, j) {
-            continue;
+            return None;
         }
         let f = integrate(ff, i, Rect::FULL, j, Rect::FULL, 0) / gi.area;
-        if f > 0.0 && f.is_finite() {
-            out.push((j as u32, f as f32));
-        }
-    }
+        (f > 0.0 && f.is_finite()).then_some(f as f32)
+    });
 }
 
 /// `∫_{ri} ∫_{rj} cos θᵢ cos θⱼ V / (π r²)` over the sub-rectangles, recursing on near pairs.
