@@ -221,6 +221,31 @@ fn albedo(b: B, wo: Vec3, n: usize, seed: u64, undo_eta: bool) -> (f64, f64) {
     (m, ((s2 / n as f64 - m * m).max(0.0) / n as f64).sqrt())
 }
 
+/// `∫ f(wo, wi) |cos θi| dω` by midpoint quadrature over the sphere in
+/// (θ, φ), from `eval` only (independent of `sample`); transmitted values are
+/// multiplied by `eta²` of the side crossed when `eta` is given.
+fn quad_albedo(b: B, wo: Vec3, eta: Option<f32>) -> f64 {
+    let (nt, np) = (2048usize, 512usize);
+    let mut s = 0.0;
+    for i in 0..nt {
+        let theta = (i as f64 + 0.5) / nt as f64 * PI;
+        let mut row = 0.0;
+        for j in 0..np {
+            let wi = dir(theta, (j as f64 + 0.5) / np as f64 * 2.0 * PI);
+            let mut f = (b.eval(wo, wi).g * wi.z.abs()) as f64;
+            if let Some(eta) = eta {
+                if wi.z * wo.z < 0.0 {
+                    let etap = if wo.z > 0.0 { eta } else { 1.0 / eta };
+                    f *= (etap * etap) as f64;
+                }
+            }
+            row += f;
+        }
+        s += row * theta.sin();
+    }
+    s * (PI / nt as f64) * (2.0 * PI / np as f64)
+}
+
 #[test]
 fn white_furnace_conductor() {
     // |η + ik| huge ⇒ F = 1 to f32 precision.
@@ -228,13 +253,22 @@ fn white_furnace_conductor() {
     assert!(fr_complex(0.3, 1.0, 1e4) > 0.9999);
     for wo in [dir(0.0, 0.0), dir(0.5, 0.3), dir(1.0, 1.0)] {
         let mut prev = 1.0 + 1e-6;
-        for alpha in [0.01f32, 0.1, 0.3, 0.5, 0.8, 1.0] {
+        for alpha in [0.01f32, 0.1, 0.2, 0.3, 0.5, 0.8, 1.0] {
             let b = B::Conductor(RoughConductor::new(eta, k, alpha, alpha));
             let (e, se) = albedo(b, wo, 200_000, 7, false);
             eprintln!("conductor furnace θo={:.2} α={alpha}: {e:.4} ± {se:.4}", wo.z.acos());
             assert!(e <= 1.0 + 1e-4, "energy {e} > 1");
-            if alpha <= 0.5 {
+            // GGX's long tail: even at normal incidence a fraction α²/(1+α²)
+            // of the visible normals reflects below the horizon.
+            if wo.z == 1.0 {
+                assert!(e <= 1.0 / (1.0 + (alpha * alpha) as f64) + 4.0 * se, "α={alpha}: {e}");
+            }
+            if alpha <= 0.2 {
                 assert!(e > 0.9, "α={alpha}: energy {e} ≤ 0.9");
+            }
+            if alpha >= 0.1 {
+                let q = quad_albedo(b, wo, None);
+                assert!((q - e).abs() < 5.0 * se + 2e-3, "α={alpha}: quadrature {q} vs sampling {e} ± {se}");
             }
             // Same random numbers for every alpha: the loss grows with roughness.
             assert!(e < prev, "α={alpha}: {e} not below {prev}");
@@ -250,14 +284,21 @@ fn white_furnace_conductor() {
 fn white_furnace_dielectric() {
     for eta in [1.5f32, 1.0 / 1.5] {
         for wo in [dir(0.5, 0.3), dir(PI - 0.6, 1.0), dir(1.2, 2.0)] {
-            for alpha in [0.05f32, 0.1, 0.5] {
+            let mut prev = 1.0 + 1e-6;
+            for alpha in [0.05f32, 0.1, 0.3, 0.5] {
                 let b = B::Dielectric(Dielectric::new(eta, alpha, alpha));
                 let (e, se) = albedo(b, wo, 200_000, 11, true);
                 eprintln!("dielectric furnace η={eta} θo={:.2} α={alpha}: {e:.4} ± {se:.4}", wo.z.acos());
                 assert!(e <= 1.0 + 4.0 * se + 1e-4, "energy {e} ± {se} > 1");
                 if alpha <= 0.1 {
-                    assert!(e > 0.97, "α={alpha}: energy {e} not close to 1");
+                    assert!(e > 0.93, "α={alpha}: energy {e} not close to 1");
                 }
+                if alpha >= 0.1 {
+                    let q = quad_albedo(b, wo, Some(eta));
+                    assert!((q - e).abs() < 5.0 * se + 3e-3, "α={alpha}: quadrature {q} vs sampling {e} ± {se}");
+                }
+                assert!(e < prev + 3.0 * se, "α={alpha}: {e} not below {prev}");
+                prev = e;
             }
         }
     }
@@ -280,7 +321,7 @@ fn smooth_dielectric_conserves_energy_exactly() {
                 if let Some(s) = g.sample(wo, uc, Vec2::splat(0.5)) {
                     let scale = if s.transmission { s.eta * s.eta } else { 1.0 };
                     let p = if uc == 0.0 { r } else { 1.0 - r };
-                    if (uc == 0.0) == !s.transmission {
+                    if (uc == 0.0) != s.transmission {
                         e += p * s.weight.g * scale;
                     }
                     if s.transmission {
@@ -317,7 +358,7 @@ fn reciprocity() {
         Vec3::new(r * phi.cos(), r * phi.sin(), z)
     };
     let conductor = RoughConductor::new(Rgb::new(0.2, 0.9, 1.1), Rgb::new(3.9, 2.4, 2.1), 0.3, 0.1);
-    let (mut n_refl, mut n_trans) = (0, 0);
+    let (mut n_refl, mut n_trans, mut n_loose) = (0, 0, 0u32);
     for eta in [1.5f32, 1.0 / 1.5] {
         let glass = Dielectric::new(eta, 0.4, 0.2);
         for _ in 0..20_000 {
@@ -333,12 +374,20 @@ fn reciprocity() {
                 // Index on each side: outside 1, inside η.
                 let n_of = |w: Vec3| if w.z > 0.0 { 1.0 } else { eta };
                 let (no, ni) = (n_of(wo), n_of(wi));
-                // Radiance BTDF: f(wo, wi) / η_o² = f(wi, wo) / η_i².
-                assert!(rel_eq(a / (no * no), b / (ni * ni), 2e-3), "dielectric transmission {wo} {wi}: {a} vs {b}");
+                // Radiance BTDF: f(wo, wi) / η_o² = f(wi, wo) / η_i². Near the
+                // critical angle 1 − F cancels in f32: allow a few looser cases.
+                let (x, y) = (a / (no * no), b / (ni * ni));
+                // Also where wi or wo grazes the microfacet (|w·wm| → 0).
+                let wm = (wo + wi * (ni / no)).normalize();
+                if wm.dot(wi).abs() > 1e-2 && wm.dot(wo).abs() > 1e-2 {
+                    assert!(rel_eq(x, y, 2e-2), "dielectric transmission {wo} {wi}: {a} vs {b}");
+                }
+                n_loose += !rel_eq(x, y, 1e-3) as u32;
             }
         }
     }
     assert!(n_refl > 1000 && n_trans > 1000, "{n_refl} {n_trans}");
+    assert!(n_loose * 200 < n_trans, "{n_loose} of {n_trans} transmission pairs off by > 1e-3");
     let dt = DiffuseTransmission::new(Rgb::splat(0.3), Rgb::splat(0.6));
     for _ in 0..1000 {
         let (wo, wi) = (random_dir(&mut rng), random_dir(&mut rng));

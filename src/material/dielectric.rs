@@ -46,12 +46,11 @@ impl Dielectric {
 
     /// Lobe kinds (pbrt-v4 `DielectricBxDF::Flags`).
     pub fn flags(&self) -> BsdfFlags {
-        let lobes = if self.eta == 1.0 {
-            BsdfFlags::TRANSMISSION
-        } else {
-            BsdfFlags::REFLECTION | BsdfFlags::TRANSMISSION
-        };
-        lobes | if self.distrib.effectively_smooth() { BsdfFlags::SPECULAR } else { BsdfFlags::GLOSSY }
+        let lobes =
+            if self.eta == 1.0 { BsdfFlags::TRANSMISSION } else { BsdfFlags::REFLECTION | BsdfFlags::TRANSMISSION };
+        // pbrt-v4 says Glossy for a rough index-matched interface, but that
+        // case samples a Dirac pass-through: report it as Specular.
+        lobes | if self.is_smooth() { BsdfFlags::SPECULAR } else { BsdfFlags::GLOSSY }
     }
 
     /// Generalised half vector of `(wo, wi)` facing `+z`, with the relative
@@ -259,6 +258,24 @@ mod tests {
             let s = g.sample(inside, uc, Vec2::ZERO).unwrap();
             assert!(!s.transmission && s.wi.z < 0.0);
         }
+    }
+
+    #[test]
+    fn flipped_is_the_same_interface_seen_from_inside() {
+        let g = Dielectric::new(1.5, 0.3, 0.2);
+        let f = g.flipped();
+        let m = |w: Vec3| Vec3::new(w.x, w.y, -w.z);
+        let pairs = [
+            (Vec3::new(0.3, 0.4, 0.7), Vec3::new(-0.2, 0.1, -0.9)),
+            (Vec3::new(0.1, -0.5, -0.6), Vec3::new(0.6, 0.3, -0.4)),
+        ];
+        for (wo, wi) in pairs {
+            let (wo, wi) = (wo.normalize(), wi.normalize());
+            let (a, b) = (g.eval(wo, wi).g, f.eval(m(wo), m(wi)).g);
+            assert!((a - b).abs() <= 1e-5 * a.max(b) && a > 0.0, "{a} vs {b}");
+            assert!((g.pdf(wo, wi) - f.pdf(m(wo), m(wi))).abs() <= 1e-4 * g.pdf(wo, wi));
+        }
+        assert_eq!(Dielectric::new(1.0, 0.3, 0.3).flags(), BsdfFlags::TRANSMISSION | BsdfFlags::SPECULAR);
     }
 
     #[test]
