@@ -75,7 +75,12 @@ fn mirror_reflects_emitter_scaled_by_reflectance() {
     use eclat::spectrum::Rgb;
     let quad = |z: f32, half: f32, facing_minus_z: bool| {
         let mut m = TriangleMesh::default();
-        m.positions = vec![Vec3::new(-half, -half, z), Vec3::new(half, -half, z), Vec3::new(half, half, z), Vec3::new(-half, half, z)];
+        m.positions = vec![
+            Vec3::new(-half, -half, z),
+            Vec3::new(half, -half, z),
+            Vec3::new(half, half, z),
+            Vec3::new(-half, half, z),
+        ];
         m.indices = if facing_minus_z { vec![[0, 2, 1], [0, 3, 2]] } else { vec![[0, 1, 2], [0, 2, 3]] };
         m
     };
@@ -98,7 +103,10 @@ fn mirror_reflects_emitter_scaled_by_reflectance() {
         scene.integrator.kind = kind;
         let (film, _) = render(&scene, &RenderOptions::full(&scene), &NoProgress);
         for p in &film.resolve().data {
-            assert!((p.r - 1.5).abs() < 1e-4 && (p.g - 1.0).abs() < 1e-4 && (p.b - 0.5).abs() < 1e-4, "{kind:?}: {p:?}");
+            assert!(
+                (p.r - 1.5).abs() < 1e-4 && (p.g - 1.0).abs() < 1e-4 && (p.b - 0.5).abs() < 1e-4,
+                "{kind:?}: {p:?}"
+            );
         }
     }
 }

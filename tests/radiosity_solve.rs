@@ -258,14 +258,22 @@ fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
 /// Tungsten's path-traced reference: per-channel means within 2 %.
 #[test]
 fn cornell_box_radiosity_image_matches_tungsten_means() {
-    let (Some(scene_path), Some(reference)) = (shared("cornell-box/scene-v4.pbrt"), shared("cornell-box/TungstenRender.exr")) else {
+    let (Some(scene_path), Some(reference)) =
+        (shared("cornell-box/scene-v4.pbrt"), shared("cornell-box/TungstenRender.exr"))
+    else {
         eprintln!("skipped: shared scenes not present");
         return;
     };
     let mut scene = eclat::scene::load(&scene_path).unwrap();
     scene.film.xresolution = 128;
     scene.film.yresolution = 128;
-    let (mesh, b, _) = solve_scene(&scene, Subdivision::Elements(1500), FormFactorMethod::Hemicube { resolution: 128 }, Solver::Progressive, 1e-4);
+    let (mesh, b, _) = solve_scene(
+        &scene,
+        Subdivision::Elements(1500),
+        FormFactorMethod::Hemicube { resolution: 128 },
+        Solver::Progressive,
+        1e-4,
+    );
     let v = eclat::radiosity::interpolate::vertex_radiance(&mesh, &b);
     let view = eclat::radiosity::display::SolutionView::new(&mesh, &b, &v);
     let img = eclat::radiosity::display::render_solution(&scene, &view, false, 4).resolve();

@@ -29,15 +29,17 @@ impl DirectIntegrator {
         let mut l = world.emitted(&hit, wo);
         add_layer(layers, 0, l);
 
-        let (ng, ns) = if hit.ng.dot(wo) < 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+        let inside = hit.ng.dot(wo) < 0.0;
+        let (ng, ns) = if inside { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
         let frame = Frame::from_normal(ns);
         let wo_local = frame.to_local(wo);
-        let bsdf = world.bsdf(&hit);
+        let bsdf = if inside { world.bsdf(&hit).flipped() } else { world.bsdf(&hit) };
         stream.set_dimension(CAMERA_DIMENSIONS);
         // One 4D set for the two 2D decisions, the next for the 1D ones.
         let u_light = stream.next_2d();
         let u_bsdf = stream.next_2d();
         let u_select = stream.next_1d();
+        let u_lobe = stream.next_1d();
         let mut direct = Rgb::ZERO;
 
         // Light sampling.
@@ -57,7 +59,7 @@ impl DirectIntegrator {
         }
 
         // BSDF sampling.
-        if let Some(bs) = bsdf.sample(wo_local, u_bsdf) {
+        if let Some(bs) = bsdf.sample(wo_local, u_lobe, u_bsdf) {
             let wi = frame.to_world(bs.wi);
             if (wi.dot(ng) > 0.0) == (bs.wi.z > 0.0) {
                 rays.closest += 1;

@@ -34,6 +34,9 @@ impl PathIntegrator {
         let mut specular_bounce = true;
         let mut prev_p = ray.o;
         let mut prev_pdf = 0.0f32;
+        // Product of eta² over transmissions: Russian roulette looks at
+        // beta·eta_scale so radiance scaling inside glass does not kill paths (pbrt-v4).
+        let mut eta_scale = 1.0f32;
         loop {
             rays.closest += 1;
             let Some(hit) = world.intersect(&ray, f32::INFINITY) else { break };
@@ -60,16 +63,19 @@ impl PathIntegrator {
             depth += 1;
 
             // Shading frame on the side the path arrives from.
-            let (ng, ns) = if hit.ng.dot(wo) < 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+            let inside = hit.ng.dot(wo) < 0.0;
+            let (ng, ns) = if inside { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
             let frame = Frame::from_normal(ns);
             let wo_local = frame.to_local(wo);
-            let bsdf = world.bsdf(&hit);
+            // The frame faces the viewer; an interface seen from its back swaps sides.
+            let bsdf = if inside { world.bsdf(&hit).flipped() } else { world.bsdf(&hit) };
             stream.set_dimension(CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE);
             // One 4D set for the two 2D decisions, the next for the 1D ones.
             let u_light = stream.next_2d();
             let u_bsdf = stream.next_2d();
             let u_select = stream.next_1d();
             let u_rr = stream.next_1d();
+            let u_lobe = stream.next_1d();
 
             // Next-event estimation: sample a light, trace a shadow ray.
             if !bsdf.is_specular() {
@@ -95,7 +101,7 @@ impl PathIntegrator {
             }
 
             // Continue the path by sampling the BSDF.
-            let Some(bs) = bsdf.sample(wo_local, u_bsdf) else { break };
+            let Some(bs) = bsdf.sample(wo_local, u_lobe, u_bsdf) else { break };
             let wi = frame.to_world(bs.wi);
             if (wi.dot(ng) > 0.0) != (bs.wi.z > 0.0) {
                 break; // shading and geometric normals disagree on the side
@@ -104,12 +110,15 @@ impl PathIntegrator {
             if beta.is_black() {
                 break;
             }
+            if bs.transmission {
+                eta_scale *= bs.eta * bs.eta;
+            }
             specular_bounce = bs.specular;
             prev_pdf = bs.pdf;
             prev_p = hit.p;
 
             // Russian roulette (unbiased: survivors are reweighted by 1/(1-q)).
-            let m = beta.max_component();
+            let m = beta.max_component() * eta_scale;
             if m < 1.0 && depth > 1 {
                 let q = (1.0 - m).max(0.0);
                 if u_rr < q {

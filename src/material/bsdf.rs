@@ -20,6 +20,14 @@ pub enum Bsdf {
         /// Reflectance.
         reflectance: Rgb,
     },
+    /// Rough (or smooth) conductor.
+    Conductor(super::RoughConductor),
+    /// Rough (or smooth) dielectric interface.
+    Dielectric(super::Dielectric),
+    /// Thin dielectric slab.
+    ThinDielectric(super::ThinDielectric),
+    /// Lambertian reflection + transmission.
+    DiffuseTransmission(super::DiffuseTransmission),
 }
 
 /// A sampled incident direction.
@@ -108,7 +116,18 @@ impl Bsdf {
     /// True when the BSDF has only Dirac lobes (no point in light sampling).
     #[inline]
     pub fn is_specular(&self) -> bool {
-        matches!(self, Bsdf::Mirror { .. })
+        !self.flags().is_non_specular()
+    }
+
+    /// The BSDF seen from the other side of the surface: the integrator
+    /// flips the shading frame toward the viewer, so an interface with an
+    /// inside and an outside (a dielectric) must swap its indices.
+    #[inline]
+    pub fn flipped(&self) -> Bsdf {
+        match self {
+            Bsdf::Dielectric(d) => Bsdf::Dielectric(d.flipped()),
+            b => *b,
+        }
     }
 
     /// Lobe kinds of this BSDF.
@@ -118,6 +137,10 @@ impl Bsdf {
             Bsdf::Diffuse { reflectance } if reflectance.is_black() => BsdfFlags::UNSET,
             Bsdf::Diffuse { .. } => BsdfFlags::REFLECTION | BsdfFlags::DIFFUSE,
             Bsdf::Mirror { .. } => BsdfFlags::REFLECTION | BsdfFlags::SPECULAR,
+            Bsdf::Conductor(c) => c.flags(),
+            Bsdf::Dielectric(d) => d.flags(),
+            Bsdf::ThinDielectric(d) => d.flags(),
+            Bsdf::DiffuseTransmission(d) => d.flags(),
         }
     }
 
@@ -133,6 +156,10 @@ impl Bsdf {
                 }
             }
             Bsdf::Mirror { .. } => Rgb::ZERO,
+            Bsdf::Conductor(c) => c.eval(wo, wi),
+            Bsdf::Dielectric(d) => d.eval(wo, wi),
+            Bsdf::ThinDielectric(d) => d.eval(wo, wi),
+            Bsdf::DiffuseTransmission(d) => d.eval(wo, wi),
         }
     }
 
@@ -148,12 +175,24 @@ impl Bsdf {
                 }
             }
             Bsdf::Mirror { .. } => 0.0,
+            Bsdf::Conductor(c) => c.pdf(wo, wi),
+            Bsdf::Dielectric(d) => d.pdf(wo, wi),
+            Bsdf::ThinDielectric(d) => d.pdf(wo, wi),
+            Bsdf::DiffuseTransmission(d) => d.pdf(wo, wi),
         }
     }
 
-    /// Samples an incident direction for outgoing `wo`, using `u` in `[0,1)²`.
+    /// Samples an incident direction for outgoing `wo`, using `uc` to choose
+    /// a lobe and `u` in `[0,1)²` for the direction.
     #[inline]
-    pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+    pub fn sample(&self, wo: Vec3, uc: f32, u: Vec2) -> Option<BsdfSample> {
+        match *self {
+            Bsdf::Conductor(c) => return c.sample(wo, uc, u),
+            Bsdf::Dielectric(d) => return d.sample(wo, uc, u),
+            Bsdf::ThinDielectric(d) => return d.sample(wo, uc, u),
+            Bsdf::DiffuseTransmission(d) => return d.sample(wo, uc, u),
+            _ => {}
+        }
         if wo.z <= 0.0 {
             return None;
         }
@@ -170,6 +209,7 @@ impl Bsdf {
             Bsdf::Mirror { reflectance } => {
                 Some(BsdfSample::reflection(Vec3::new(-wo.x, -wo.y, wo.z), reflectance, 1.0, true))
             }
+            _ => None,
         }
     }
 }
@@ -204,7 +244,7 @@ mod tests {
         let b = Bsdf::Diffuse { reflectance: Rgb::new(0.2, 0.5, 0.7) };
         let wo = Vec3::Z;
         for i in 0..16 {
-            let s = b.sample(wo, Vec2::new((i as f32 + 0.5) / 16.0, 0.37)).unwrap();
+            let s = b.sample(wo, 0.5, Vec2::new((i as f32 + 0.5) / 16.0, 0.37)).unwrap();
             let f = b.eval(wo, s.wi);
             let w = f * (s.wi.z / s.pdf);
             assert!((w.g - s.weight.g).abs() < 1e-4);
@@ -216,7 +256,7 @@ mod tests {
     fn mirror_reflects() {
         let b = Bsdf::Mirror { reflectance: Rgb::ONE };
         let wo = Vec3::new(0.6, 0.0, 0.8);
-        let s = b.sample(wo, Vec2::ZERO).unwrap();
+        let s = b.sample(wo, 0.5, Vec2::ZERO).unwrap();
         assert!(s.specular && (s.wi - Vec3::new(-0.6, 0.0, 0.8)).length() < 1e-6);
         assert!(b.eval(wo, s.wi).is_black() && b.pdf(wo, s.wi) == 0.0);
     }

@@ -26,13 +26,21 @@ pub enum Material {
         /// Albedo in `[0,1]` per channel.
         reflectance: Rgb,
     },
-    /// Ideal specular mirror (a Dirac BRDF), pbrt `conductor` with roughness 0
-    /// (reflectance from the conductor's Fresnel at normal incidence) or
-    /// an explicit `reflectance`.
+    /// Ideal specular mirror with a constant reflectance (a Dirac BRDF).
     Mirror {
         /// Reflectance per channel.
         reflectance: Rgb,
     },
+    /// pbrt `conductor`: Fresnel of a complex index `eta + i k` per channel,
+    /// Trowbridge–Reitz roughness (a Dirac mirror when effectively smooth).
+    Conductor(RoughConductor),
+    /// pbrt `dielectric`: glass-like interface of relative index `eta`
+    /// (inside over outside), smooth or rough.
+    Dielectric(Dielectric),
+    /// pbrt `thindielectric`: a thin slab (window pane), no refraction offset.
+    ThinDielectric(ThinDielectric),
+    /// pbrt `diffusetransmission`: Lambertian reflection and transmission.
+    DiffuseTransmission(DiffuseTransmission),
 }
 
 impl Material {
@@ -42,21 +50,34 @@ impl Material {
         match *self {
             Material::Diffuse { reflectance } => Bsdf::Diffuse { reflectance },
             Material::Mirror { reflectance } => Bsdf::Mirror { reflectance },
+            Material::Conductor(c) => Bsdf::Conductor(c),
+            Material::Dielectric(d) => Bsdf::Dielectric(d),
+            Material::ThinDielectric(d) => Bsdf::ThinDielectric(d),
+            Material::DiffuseTransmission(d) => Bsdf::DiffuseTransmission(d),
         }
     }
 
-    /// Hemispherical albedo (used where a diffuse approximation is needed).
+    /// Hemispherical reflectance used where a diffuse approximation is needed
+    /// (radiosity): the albedo, or the normal-incidence Fresnel reflectance.
     pub fn albedo(&self) -> Rgb {
         match *self {
             Material::Diffuse { reflectance } | Material::Mirror { reflectance } => reflectance,
+            Material::Conductor(c) => c.fresnel(1.0),
+            Material::Dielectric(d) => Rgb::splat(fresnel::fr_dielectric(1.0, d.eta)),
+            Material::ThinDielectric(d) => Rgb::splat(d.reflectance(1.0).0),
+            Material::DiffuseTransmission(d) => d.r,
         }
     }
 
-    /// pbrt type name, for reports.
+    /// Type name, for reports.
     pub fn type_name(&self) -> &'static str {
         match self {
             Material::Diffuse { .. } => "diffuse",
             Material::Mirror { .. } => "mirror",
+            Material::Conductor(_) => "conductor",
+            Material::Dielectric(_) => "dielectric",
+            Material::ThinDielectric(_) => "thindielectric",
+            Material::DiffuseTransmission(_) => "diffusetransmission",
         }
     }
 }

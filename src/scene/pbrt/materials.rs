@@ -2,7 +2,7 @@
 
 use super::params::{PType, Param, ParamList};
 use super::{Loc, Result};
-use crate::material::Material;
+use crate::material::{Dielectric, DiffuseTransmission, Material, RoughConductor, ThinDielectric};
 use crate::scene::AreaEmission;
 use crate::spectrum::Rgb;
 
@@ -90,17 +90,10 @@ pub(super) fn make_material(
     let name = match ty {
         "diffuse" => "diffuse",
         "conductor" => "conductor",
-        "dielectric"
-        | "thindielectric"
-        | "coateddiffuse"
-        | "coatedconductor"
-        | "diffusetransmission"
-        | "mix"
-        | "measured"
-        | "subsurface"
-        | "hair"
-        | "interface"
-        | "none"
+        "dielectric" => "dielectric",
+        "thindielectric" => "thindielectric",
+        "diffusetransmission" => "diffusetransmission",
+        "coateddiffuse" | "coatedconductor" | "mix" | "measured" | "subsurface" | "hair" | "interface" | "none"
         | "" => {
             return Err(loc.error(format!("material {ty:?} is not supported yet")));
         }
@@ -113,64 +106,122 @@ pub(super) fn make_material(
     if let Some((_, l)) = p.string_opt("normalmap")? {
         warnings.push(l.warning("\"normalmap\" is not supported; ignored"));
     }
-    let material = if name == "diffuse" {
-        let r = rgb_param(p, "reflectance", true)?.map_or(Rgb::splat(0.5), |(c, _)| to_rgb(c));
-        Material::Diffuse { reflectance: r }
-    } else {
-        conductor(p, loc, warnings)?
+    let material = match name {
+        "diffuse" => {
+            let r = rgb_param(p, "reflectance", true)?.map_or(Rgb::splat(0.5), |(c, _)| to_rgb(c));
+            Material::Diffuse { reflectance: r }
+        }
+        "conductor" => conductor(p, loc)?,
+        "dielectric" => {
+            let (ax, ay) = alphas(p)?;
+            Material::Dielectric(Dielectric::new(eta_param(p, loc)?, ax, ay))
+        }
+        "thindielectric" => Material::ThinDielectric(ThinDielectric::new(eta_param(p, loc)?)),
+        _ => {
+            let r = rgb_param(p, "reflectance", true)?.map_or(Rgb::splat(0.25), |(c, _)| to_rgb(c));
+            let t = rgb_param(p, "transmittance", true)?.map_or(Rgb::splat(0.25), |(c, _)| to_rgb(c));
+            let scale = p.float_opt("scale")?.map_or(1.0, |(v, _)| v) as f32;
+            Material::DiffuseTransmission(DiffuseTransmission::new(r * scale, t * scale))
+        }
     };
     Ok((name, material))
 }
 
-/// pbrt's smooth conductor as a mirror with the normal-incidence Fresnel
-/// reflectance `((η-1)² + k²) / ((η+1)² + k²)` per channel.
-fn conductor(p: &ParamList, loc: &Loc, warnings: &mut Vec<String>) -> Result<Material> {
+/// Trowbridge–Reitz alphas from pbrt's `roughness` / `uroughness` /
+/// `vroughness` / `remaproughness` (alpha = sqrt(roughness) when remapping).
+fn alphas(p: &ParamList) -> Result<(f32, f32)> {
     let roughness = float_tex(p, "roughness", 0.0)?;
     let u = float_tex(p, "uroughness", roughness)?;
     let v = float_tex(p, "vroughness", roughness)?;
     let remap = p.bool("remaproughness", true)?;
-    // pbrt: alpha = sqrt(roughness) when remapping; smooth when alpha < 1e-3.
-    let alpha = |r: f64| if remap { r.max(0.0).sqrt() } else { r };
-    if alpha(u).max(alpha(v)) >= 1e-3 {
-        return Err(loc.error("material \"conductor\" with nonzero roughness is not supported yet"));
+    let alpha = |r: f64| if remap { r.max(0.0).sqrt() } else { r.max(0.0) } as f32;
+    Ok((alpha(u), alpha(v)))
+}
+
+/// Index of refraction: `float eta` (default 1.5) or one of pbrt's named
+/// glass spectra, taken at the sodium d line (587.6 nm).
+fn eta_param(p: &ParamList, loc: &Loc) -> Result<f32> {
+    if let Some(q) = p.find("eta", &[PType::Float, PType::Spectrum, PType::Texture])? {
+        let eta = match q.ty {
+            PType::Float => match *q.nums() {
+                [v] => v,
+                _ => return Err(q.loc.error("float parameter \"eta\" needs exactly 1 value")),
+            },
+            PType::Texture => return Err(q.loc.error("textures are not supported yet")),
+            _ => match q.strs() {
+                [s] => match s.as_str() {
+                    "glass-BK7" => 1.5168,
+                    "glass-BAF10" => 1.6700,
+                    "glass-FK51A" => 1.4866,
+                    "glass-LASF9" => 1.8503,
+                    "glass-F5" | "glass-SF5" => 1.6727,
+                    "glass-F10" | "glass-SF10" => 1.7283,
+                    "glass-F11" | "glass-SF11" => 1.7847,
+                    other => {
+                        return Err(q
+                            .loc
+                            .error(format!("spectrum {other:?} for \"eta\" is not supported (use a float)")))
+                    }
+                },
+                _ => return Err(q.loc.error("spectrum parameter \"eta\" is not supported yet (use a float)")),
+            },
+        };
+        if !(eta > 0.0) {
+            return Err(q.loc.error(format!("\"eta\" must be positive, got {eta}")));
+        }
+        return Ok(eta as f32);
     }
+    let _ = loc;
+    Ok(1.5)
+}
+
+/// RGB approximations of pbrt's named metal spectra (η, k), from measured
+/// data averaged over the sRGB primaries' bands.
+fn named_metal(name: &str) -> Option<[f64; 3]> {
+    Some(match name {
+        "metal-Cu-eta" => COPPER_ETA,
+        "metal-Cu-k" => COPPER_K,
+        "metal-Au-eta" => [0.143, 0.374, 1.442],
+        "metal-Au-k" => [3.983, 2.385, 1.603],
+        "metal-Ag-eta" => [0.155, 0.117, 0.138],
+        "metal-Ag-k" => [4.828, 3.122, 2.147],
+        "metal-Al-eta" => [1.657, 0.880, 0.521],
+        "metal-Al-k" => [9.224, 6.270, 4.837],
+        "metal-CuZn-eta" => [0.444, 0.527, 1.094],
+        "metal-CuZn-k" => [3.695, 2.765, 1.829],
+        _ => return None,
+    })
+}
+
+/// pbrt's `conductor`: complex Fresnel (`eta`, `k` as rgb or named metal
+/// spectra; or `reflectance`), Trowbridge–Reitz roughness.
+fn conductor(p: &ParamList, loc: &Loc) -> Result<Material> {
+    let (ax, ay) = alphas(p)?;
     let reflectance = rgb_param(p, "reflectance", true)?;
-    let named_or_rgb = |name: &str, cu_name: &str, cu: [f64; 3]| -> Result<Option<[f64; 3]>> {
+    let named_or_rgb = |name: &str| -> Result<Option<[f64; 3]>> {
         match spectrum(p, name)? {
             None => Ok(None),
-            Some((Spec::Named(s), _)) if s == cu_name => Ok(Some(cu)),
-            Some((Spec::Named(s), q)) => {
-                Err(q.loc.error(format!("spectrum {s:?} for parameter {name:?} is not supported yet (use rgb)")))
-            }
+            Some((Spec::Named(s), q)) => match named_metal(&s) {
+                Some(c) => Ok(Some(c)),
+                None => {
+                    Err(q.loc.error(format!("spectrum {s:?} for parameter {name:?} is not supported yet (use rgb)")))
+                }
+            },
             Some((Spec::Rgb(c), q)) if c.iter().any(|&x| x < 0.0) => {
                 Err(q.loc.error(format!("rgb parameter {name:?} has a negative component")))
             }
             Some((Spec::Rgb(c), _)) => Ok(Some(c)),
         }
     };
-    let eta = named_or_rgb("eta", "metal-Cu-eta", COPPER_ETA)?;
-    let k = named_or_rgb("k", "metal-Cu-k", COPPER_K)?;
-    let f0 = match reflectance {
-        Some(_) if eta.is_some() => {
-            return Err(loc.error("material \"conductor\" cannot have both \"reflectance\" and \"eta\""));
+    let eta = named_or_rgb("eta")?;
+    let k = named_or_rgb("k")?;
+    Ok(Material::Conductor(match reflectance {
+        Some(_) if eta.is_some() || k.is_some() => {
+            return Err(loc.error("material \"conductor\" cannot have both \"reflectance\" and \"eta\"/\"k\""));
         }
-        // pbrt clamps the reflectance to 0.9999 and derives k from it; at
-        // normal incidence the Fresnel term is then the reflectance itself.
-        Some((r, _)) => r.map(|c| c.min(0.9999)),
-        None => {
-            let (eta, k) = (eta.unwrap_or(COPPER_ETA), k.unwrap_or(COPPER_K));
-            [0, 1, 2].map(|i| {
-                let (e, k) = (eta[i], k[i]);
-                ((e - 1.0).powi(2) + k * k) / ((e + 1.0).powi(2) + k * k)
-            })
-        }
-    };
-    let r = to_rgb(f0);
-    warnings.push(loc.warning(format!(
-        "conductor approximated by a mirror with its normal-incidence Fresnel reflectance ({:.3}, {:.3}, {:.3})",
-        r.r, r.g, r.b
-    )));
-    Ok(Material::Mirror { reflectance: r })
+        Some((r, _)) => RoughConductor::from_reflectance(to_rgb(r), ax, ay),
+        None => RoughConductor::new(to_rgb(eta.unwrap_or(COPPER_ETA)), to_rgb(k.unwrap_or(COPPER_K)), ax, ay),
+    }))
 }
 
 /// Converts `AreaLightSource "diffuse"`; `None` when it emits nothing.

@@ -152,45 +152,55 @@ fn unused_parameters_warn() {
 }
 
 #[test]
-fn conductor_becomes_a_mirror() {
+fn conductors_dielectrics_and_transmitters() {
+    // Default conductor: copper, smooth; Fresnel at normal incidence from eta, k.
     let s = ok(&scene("", &format!("Material \"conductor\"\n{TRI}")));
-    let Material::Mirror { reflectance } = s.materials[0].material else { panic!() };
+    let Material::Conductor(c) = s.materials[0].material else { panic!() };
     let f0 = |e: f32, k: f32| ((e - 1.0).powi(2) + k * k) / ((e + 1.0).powi(2) + k * k);
-    let want = Rgb::new(f0(0.2004, 3.9129), f0(0.9240, 2.4528), f0(1.1022, 2.1421));
-    assert!((reflectance.r - want.r).abs() < 1e-6 && (reflectance.g - want.g).abs() < 1e-6);
-    assert!((reflectance.b - want.b).abs() < 1e-6);
-    assert!((reflectance.r - 0.952).abs() < 1e-3, "{reflectance:?}");
+    let r = c.fresnel(1.0);
+    assert!((r.r - f0(0.2004, 3.9129)).abs() < 1e-4 && (r.b - f0(1.1022, 2.1421)).abs() < 1e-4, "{r:?}");
+    assert!(c.distrib.effectively_smooth());
     assert_eq!(s.materials[0].name, "conductor#0");
-    assert!(has_warning(&s, "t.pbrt:3:1: conductor approximated by a mirror with its normal-incidence Fresnel"));
-
-    let s = ok(&scene("", &format!("Material \"conductor\" \"rgb eta\" [1.5 1.5 1.5] \"rgb k\" [0 0 0]\n{TRI}")));
-    let Material::Mirror { reflectance } = s.materials[0].material else { panic!() };
-    assert!((reflectance.g - 0.04).abs() < 1e-6);
-    let s = ok(&scene("", &format!("Material \"conductor\" \"rgb reflectance\" [0.9 0.8 1]\n{TRI}")));
-    assert_eq!(s.materials[0].material, Material::Mirror { reflectance: Rgb::new(0.9, 0.8, 0.9999) });
+    // rgb eta/k, rough and anisotropic with and without remapping.
     let s = ok(&scene(
         "",
-        &format!("Material \"conductor\" \"spectrum eta\" \"metal-Cu-eta\" \"float roughness\" 0\n{TRI}"),
+        &format!("Material \"conductor\" \"rgb eta\" [1.5 1.5 1.5] \"rgb k\" [0 0 0] \"float roughness\" 0.25\n{TRI}"),
     ));
-    assert!(matches!(s.materials[0].material, Material::Mirror { .. }));
-
-    let w = format!("Material \"conductor\" \"float roughness\" 0.1\n{TRI}");
-    assert_eq!(err(&scene("", &w)), "t.pbrt:3:1: material \"conductor\" with nonzero roughness is not supported yet");
-    let w = format!("Material \"conductor\" \"float uroughness\" 0.1 \"bool remaproughness\" false\n{TRI}");
-    assert!(err(&scene("", &w)).contains("nonzero roughness"));
-    let w = format!("Material \"conductor\" \"float roughness\" 1e-7\n{TRI}");
-    assert!(load_t(&scene("", &w)).is_ok());
-    let w = format!("Material \"conductor\" \"spectrum eta\" \"metal-Au-eta\"\n{TRI}");
-    assert_eq!(
-        err(&scene("", &w)),
-        "t.pbrt:3:22: spectrum \"metal-Au-eta\" for parameter \"eta\" is not supported yet (use rgb)"
+    let Material::Conductor(c) = s.materials[0].material else { panic!() };
+    assert!((c.fresnel(1.0).g - 0.04).abs() < 1e-5);
+    assert!((c.distrib.alpha_x - 0.5).abs() < 1e-6);
+    let w = format!(
+        "Material \"conductor\" \"float uroughness\" 0.1 \"float vroughness\" 0.3 \"bool remaproughness\" false\n{TRI}"
     );
+    let Material::Conductor(c) = ok(&scene("", &w)).materials[0].material else { panic!() };
+    assert!((c.distrib.alpha_x - 0.1).abs() < 1e-6 && (c.distrib.alpha_y - 0.3).abs() < 1e-6);
+    // Named metal spectra.
+    let w = format!("Material \"conductor\" \"spectrum eta\" \"metal-Au-eta\" \"spectrum k\" \"metal-Au-k\"\n{TRI}");
+    assert!(matches!(ok(&scene("", &w)).materials[0].material, Material::Conductor(_)));
+    let w = format!("Material \"conductor\" \"spectrum eta\" \"metal-Unobtainium-eta\"\n{TRI}");
+    assert!(err(&scene("", &w)).contains("\"metal-Unobtainium-eta\" for parameter \"eta\" is not supported"));
+    let w = format!("Material \"conductor\" \"rgb reflectance\" [0.9 0.8 1] \"rgb eta\" [1 1 1]\n{TRI}");
+    assert!(err(&scene("", &w)).contains("cannot have both"));
+    // Dielectrics: float eta, named glass, roughness; thin dielectric; diffuse transmission.
+    let w = format!("Material \"dielectric\" \"float eta\" 1.33 \"float roughness\" 0.01\n{TRI}");
+    let Material::Dielectric(d) = ok(&scene("", &w)).materials[0].material else { panic!() };
+    assert!((d.eta - 1.33).abs() < 1e-6 && (d.distrib.alpha_x - 0.1).abs() < 1e-6);
+    let w = format!("Material \"dielectric\" \"spectrum eta\" \"glass-BK7\"\n{TRI}");
+    let Material::Dielectric(d) = ok(&scene("", &w)).materials[0].material else { panic!() };
+    assert!((d.eta - 1.5168).abs() < 1e-4);
+    let w = format!("Material \"dielectric\" \"float eta\" -1\n{TRI}");
+    assert!(err(&scene("", &w)).contains("must be positive"));
+    let w = format!("Material \"thindielectric\"\n{TRI}");
+    assert!(matches!(ok(&scene("", &w)).materials[0].material, Material::ThinDielectric(_)));
+    let w = format!("Material \"diffusetransmission\" \"rgb transmittance\" [0.5 0.5 0.5]\n{TRI}");
+    let Material::DiffuseTransmission(t) = ok(&scene("", &w)).materials[0].material else { panic!() };
+    assert!((t.t.g - 0.5).abs() < 1e-6 && (t.r.g - 0.25).abs() < 1e-6);
 }
 
 #[test]
 fn material_errors() {
-    let w = "Material \"dielectric\" \"float eta\" 1.5\n";
-    assert_eq!(err(&scene("", w)), "t.pbrt:3:1: material \"dielectric\" is not supported yet");
+    let w = "Material \"coateddiffuse\"\n";
+    assert_eq!(err(&scene("", w)), "t.pbrt:3:1: material \"coateddiffuse\" is not supported yet");
     assert_eq!(err(&scene("", "Material \"plastic\"\n")), "t.pbrt:3:1: unknown material \"plastic\"");
     let w = "Material \"diffuse\" \"texture reflectance\" \"checks\"\n";
     assert_eq!(err(&scene("", w)), "t.pbrt:3:20: textures are not supported yet");
@@ -372,7 +382,7 @@ fn include_and_import_resolve_relative_to_the_including_file() {
     assert_eq!(s.shapes.len(), 2);
     assert_eq!(s.shapes[0].mesh.positions[0], Vec3::new(0.0, 0.0, 5.0));
     assert_eq!(s.shapes[1].mesh.positions[0], Vec3::ZERO);
-    assert!(matches!(s.materials[s.shapes[0].material].material, Material::Mirror { .. }));
+    assert!(matches!(s.materials[s.shapes[0].material].material, Material::Conductor(_)));
     assert!(matches!(s.materials[s.shapes[1].material].material, Material::Diffuse { .. }));
     let mesh_file = sub.join("mesh.pbrt").display().to_string();
     assert!(has_warning(&s, &format!("{mesh_file}:1:53: unused parameter \"float bogus\"")), "{:?}", s.warnings);
