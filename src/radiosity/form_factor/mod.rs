@@ -460,7 +460,7 @@ mod row_split_tests {
 
     #[test]
     fn parallel_rows_equal_sequential_ones() {
-        let f = |j: usize| if j % 3 == 0 { Some(j as f32 * 0.5) } else { None };
+        let f = |j: usize| if j.is_multiple_of(3) { Some(j as f32 * 0.5) } else { None };
         let expected: Vec<(u32, f32)> = (0..20_000).filter_map(|j| f(j).map(|v| (j as u32, v))).collect();
         let mut out = Vec::new();
         for_each_target(20_000, &mut out, f);
