@@ -73,16 +73,15 @@ fn mirror_reflects_emitter_scaled_by_reflectance() {
     use eclat::math::Vec3;
     use eclat::scene::{AreaEmission, NamedMaterial, Shape};
     use eclat::spectrum::Rgb;
-    let quad = |z: f32, half: f32, facing_minus_z: bool| {
-        let mut m = TriangleMesh::default();
-        m.positions = vec![
+    let quad = |z: f32, half: f32, facing_minus_z: bool| TriangleMesh {
+        positions: vec![
             Vec3::new(-half, -half, z),
             Vec3::new(half, -half, z),
             Vec3::new(half, half, z),
             Vec3::new(-half, half, z),
-        ];
-        m.indices = if facing_minus_z { vec![[0, 2, 1], [0, 3, 2]] } else { vec![[0, 1, 2], [0, 2, 3]] };
-        m
+        ],
+        indices: if facing_minus_z { vec![[0, 2, 1], [0, 3, 2]] } else { vec![[0, 1, 2], [0, 2, 3]] },
+        ..Default::default()
     };
     for kind in [IntegratorKind::Path, IntegratorKind::Direct] {
         let mut scene = furnace_scene(0.5, 1.0, 8, 4, 5, 1);
