@@ -175,6 +175,21 @@ impl Default for CameraDesc {
     }
 }
 
+impl Default for Scene {
+    /// An empty scene with pbrt's default camera, film, sampler and integrator.
+    fn default() -> Self {
+        Scene {
+            shapes: Vec::new(),
+            materials: Vec::new(),
+            camera: CameraDesc::default(),
+            film: FilmSettings::default(),
+            sampler: SamplerSettings::default(),
+            integrator: IntegratorSettings::default(),
+            warnings: Vec::new(),
+        }
+    }
+}
+
 impl Scene {
     /// Total number of triangles.
     pub fn triangle_count(&self) -> usize {
