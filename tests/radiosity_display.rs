@@ -44,6 +44,7 @@ fn quad_scene(facing: bool, emission: Option<AreaEmission>) -> Scene {
         },
         sampler: SamplerSettings { kind: SamplerKind::Sobol, spp: 16, seed: 7 },
         integrator: IntegratorSettings::default(),
+        lights: vec![],
         warnings: vec![],
     }
 }

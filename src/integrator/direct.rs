@@ -24,7 +24,11 @@ impl DirectIntegrator {
         rays: &mut RayCounts,
     ) -> Rgb {
         rays.closest += 1;
-        let Some(hit) = world.intersect(&ray, f32::INFINITY) else { return Rgb::ZERO };
+        let Some(hit) = world.intersect(&ray, f32::INFINITY) else {
+            let le = world.lights.le_escape(ray.d);
+            add_layer(layers, 0, le);
+            return le;
+        };
         let wo = -ray.d;
         let mut l = world.emitted(&hit, wo);
         add_layer(layers, 0, l);
@@ -51,7 +55,7 @@ impl DirectIntegrator {
                     let (shadow, t_max) = spawn_ray_to(hit.p, ng, ls.p, ls.n);
                     rays.shadow += 1;
                     if !world.occluded(&shadow, t_max) {
-                        let w = power_heuristic(ls.pdf, bsdf.pdf(wo_local, wi_local));
+                        let w = if ls.is_delta { 1.0 } else { power_heuristic(ls.pdf, bsdf.pdf(wo_local, wi_local)) };
                         direct += f * ls.radiance * (wi_local.z.abs() * w / ls.pdf);
                     }
                 }
@@ -64,8 +68,16 @@ impl DirectIntegrator {
             if (wi.dot(ng) > 0.0) == (bs.wi.z > 0.0) {
                 rays.closest += 1;
                 let next = Ray::new(offset_ray_origin(hit.p, ng, wi), wi);
-                if let Some(h2) = world.intersect(&next, f32::INFINITY) {
-                    if h2.light != u32::MAX {
+                match world.intersect(&next, f32::INFINITY) {
+                    None => {
+                        let le = world.lights.le_escape(wi);
+                        if !le.is_black() {
+                            let w =
+                                if bs.specular { 1.0 } else { power_heuristic(bs.pdf, world.lights.pdf_escape(wi)) };
+                            direct += bs.weight * le * w;
+                        }
+                    }
+                    Some(h2) if h2.light != u32::MAX => {
                         let le = world.emitted(&h2, -wi);
                         let w = if bs.specular {
                             1.0
@@ -74,6 +86,7 @@ impl DirectIntegrator {
                         };
                         direct += bs.weight * le * w;
                     }
+                    Some(_) => {}
                 }
             }
         }

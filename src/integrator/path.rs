@@ -39,7 +39,23 @@ impl PathIntegrator {
         let mut eta_scale = 1.0f32;
         loop {
             rays.closest += 1;
-            let Some(hit) = world.intersect(&ray, f32::INFINITY) else { break };
+            let Some(hit) = world.intersect(&ray, f32::INFINITY) else {
+                // The ray leaves the scene: environment lights.
+                if world.lights.has_environment() {
+                    let le = world.lights.le_escape(ray.d);
+                    if !le.is_black() {
+                        let w = if specular_bounce {
+                            1.0
+                        } else {
+                            power_heuristic(prev_pdf, world.lights.pdf_escape(ray.d))
+                        };
+                        let c = beta * le * w;
+                        l += c;
+                        add_layer(layers, depth, c);
+                    }
+                }
+                break;
+            };
             let wo = -ray.d;
 
             // Emission reached by the previous bounce (or seen directly).
@@ -90,7 +106,7 @@ impl PathIntegrator {
                             rays.shadow += 1;
                             if !world.occluded(&shadow, t_max) {
                                 let bsdf_pdf = bsdf.pdf(wo_local, wi_local);
-                                let w = power_heuristic(ls.pdf, bsdf_pdf);
+                                let w = if ls.is_delta { 1.0 } else { power_heuristic(ls.pdf, bsdf_pdf) };
                                 let c = beta * f * ls.radiance * (wi_local.z.abs() * w / ls.pdf);
                                 l += c;
                                 add_layer(layers, depth, c);

@@ -19,7 +19,7 @@ pub struct World<'a> {
     prims: Vec<(u32, u32)>,
     /// For each global triangle: its light index, or `u32::MAX`.
     prim_light: Vec<u32>,
-    /// Area lights.
+    /// All lights: area triangles, point, spot, distant and environment lights.
     pub lights: LightSet,
     /// BSDF of each material (no textures yet).
     bsdfs: Vec<Bsdf>,

@@ -1,8 +1,18 @@
 //! Light sources and light sampling.
 //!
-//! Only diffuse area emitters on triangle meshes for now: each emissive
-//! triangle is a light, chosen in proportion to its power and sampled
-//! uniformly by area.
+//! Each emissive triangle is a light, sampled uniformly by area; point, spot,
+//! distant and infinite (environment) lights come from the scene's
+//! [`LightDesc`] list. Next-event estimation chooses among all of them in
+//! proportion to their power.
+
+mod analytic;
+mod env;
+
+pub use analytic::{EnvLight, Light, LightDesc};
+pub use env::{
+    equal_area_sphere_to_square, equal_area_square_to_sphere, lat_long_to_sphere, sphere_to_lat_long, Distribution2D,
+    EnvMapping, EnvironmentMap,
+};
 
 use crate::math::sampling::uniform_triangle;
 use crate::math::{Vec2, Vec3};
@@ -42,7 +52,8 @@ impl TriangleLight {
     }
 }
 
-/// A sampled point on a light, seen from a reference point.
+/// A sampled point on a light, seen from a reference point. For lights at
+/// infinity `p` is a point far along `wi` (beyond the scene) and `n` is zero.
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
     /// Point on the light.
@@ -55,18 +66,27 @@ pub struct LightSample {
     pub dist: f32,
     /// Radiance arriving along `-wi`.
     pub radiance: Rgb,
-    /// Solid-angle pdf, including the probability of choosing this light.
+    /// Solid-angle pdf, including the probability of choosing this light
+    /// (for delta lights: the selection probability alone).
     pub pdf: f32,
+    /// Point, spot or distant light: no BSDF sampling can hit it (no MIS).
+    pub is_delta: bool,
 }
 
 /// All lights of a scene with a power-proportional selection distribution.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
     lights: Vec<TriangleLight>,
-    /// Cumulative distribution over lights (last entry = 1).
+    /// Point, spot, distant and infinite lights (selection index `lights.len() + k`).
+    others: Vec<Light>,
+    /// Indices in `others` of the infinite lights.
+    infinite: Vec<usize>,
+    /// Cumulative distribution over all lights (last entry = 1).
     cdf: Vec<f32>,
-    /// Selection probability of each light.
+    /// Selection probability of each light (triangles first).
     pmf: Vec<f32>,
+    /// Length of shadow rays toward lights at infinity (2 × scene diameter).
+    far: f32,
 }
 
 impl LightSet {
@@ -102,17 +122,32 @@ impl LightSet {
                 lights.push(TriangleLight { v, n, area, radiance: e.radiance, two_sided: e.two_sided });
             }
         }
-        (LightSet::new(lights), prim_light)
+        let others = scene.lights.iter().map(Light::new).collect();
+        (LightSet::with_lights(lights, others, scene_radius(scene)), prim_light)
     }
 
-    /// Builds the selection distribution over `lights`.
+    /// Builds the selection distribution over area `lights` only.
     pub fn new(lights: Vec<TriangleLight>) -> LightSet {
-        let total: f64 = lights.iter().map(|l| l.power() as f64).sum();
-        let mut cdf = Vec::with_capacity(lights.len());
-        let mut pmf = Vec::with_capacity(lights.len());
+        LightSet::with_lights(lights, Vec::new(), 1.0)
+    }
+
+    /// Builds the selection distribution over area `lights` and `others`;
+    /// `radius` is the radius of the scene's bounding sphere (for the power of
+    /// distant and infinite lights and the length of their shadow rays).
+    pub fn with_lights(lights: Vec<TriangleLight>, others: Vec<Light>, radius: f32) -> LightSet {
+        let radius = if radius > 0.0 && radius.is_finite() { radius } else { 1.0 };
+        let powers: Vec<f64> = lights
+            .iter()
+            .map(|l| l.power() as f64)
+            .chain(others.iter().map(|l| l.power(radius) as f64))
+            .map(|p| if p.is_finite() && p > 0.0 { p } else { 0.0 })
+            .collect();
+        let total: f64 = powers.iter().sum();
+        let mut cdf = Vec::with_capacity(powers.len());
+        let mut pmf = Vec::with_capacity(powers.len());
         let mut acc = 0.0f64;
-        for l in &lights {
-            let p = if total > 0.0 { l.power() as f64 / total } else { 1.0 / lights.len() as f64 };
+        for &w in &powers {
+            let p = if total > 0.0 { w / total } else { 1.0 / powers.len() as f64 };
             acc += p;
             pmf.push(p as f32);
             cdf.push(acc as f32);
@@ -120,17 +155,48 @@ impl LightSet {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
-        LightSet { lights, cdf, pmf }
+        let infinite =
+            others.iter().enumerate().filter(|(_, l)| matches!(l, Light::Infinite(_))).map(|(k, _)| k).collect();
+        LightSet { lights, others, infinite, cdf, pmf, far: 4.0 * radius }
     }
 
-    /// Number of lights.
+    /// Number of lights (area triangles and the others).
     pub fn len(&self) -> usize {
-        self.lights.len()
+        self.lights.len() + self.others.len()
     }
 
     /// True when the scene has no lights.
     pub fn is_empty(&self) -> bool {
-        self.lights.is_empty()
+        self.len() == 0
+    }
+
+    /// True when some light is at infinity and rays leaving the scene see it.
+    pub fn has_environment(&self) -> bool {
+        !self.infinite.is_empty()
+    }
+
+    /// Radiance arriving along a ray of direction `dir` that leaves the scene.
+    pub fn le_escape(&self, dir: Vec3) -> Rgb {
+        let mut l = Rgb::ZERO;
+        for &k in &self.infinite {
+            if let Light::Infinite(env) = &self.others[k] {
+                l += env.le(dir);
+            }
+        }
+        l
+    }
+
+    /// Solid-angle pdf that [`LightSet::sample`] produces direction `dir`
+    /// toward the environment (selection probability included).
+    pub fn pdf_escape(&self, dir: Vec3) -> f32 {
+        let n = self.lights.len();
+        let mut pdf = 0.0;
+        for &k in &self.infinite {
+            if let Light::Infinite(env) = &self.others[k] {
+                pdf += self.pmf[n + k] * env.pdf(dir);
+            }
+        }
+        pdf
     }
 
     /// Light `i`.
@@ -145,9 +211,16 @@ impl LightSet {
         self.pmf[i as usize]
     }
 
-    /// Total emitted power.
+    /// Total emitted power of the area (triangle) lights.
     pub fn total_power(&self) -> f32 {
         self.lights.iter().map(|l| l.power()).sum()
+    }
+
+    /// Total power of the point, spot, distant and infinite lights (the last
+    /// two as `π r² L` over the scene's bounding sphere of radius `r`).
+    pub fn other_power(&self) -> f32 {
+        let r = self.far / 4.0;
+        self.others.iter().map(|l| l.power(r)).sum()
     }
 
     /// Solid-angle pdf that [`LightSet::sample`] from `p_ref` produces the point
@@ -167,11 +240,29 @@ impl LightSet {
     /// Chooses a light by power with `u_light` and a point on it with `u`.
     #[inline]
     pub fn sample(&self, p_ref: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
-        if self.lights.is_empty() {
+        if self.is_empty() {
             return None;
         }
-        let i = self.cdf.partition_point(|&c| c <= u_light).min(self.lights.len() - 1);
-        let l = &self.lights[i];
+        let i = self.cdf.partition_point(|&c| c <= u_light).min(self.len() - 1);
+        let Some(l) = self.lights.get(i) else {
+            let light = &self.others[i - self.lights.len()];
+            let inc = light.sample(p_ref, u)?;
+            let pdf = self.pmf[i] * inc.pdf;
+            if !(pdf > 0.0) {
+                return None;
+            }
+            let dist = inc.dist.unwrap_or(self.far);
+            let p = p_ref + inc.wi * dist;
+            return Some(LightSample {
+                p,
+                n: Vec3::ZERO,
+                wi: inc.wi,
+                dist,
+                radiance: inc.radiance,
+                pdf,
+                is_delta: light.is_delta(),
+            });
+        };
         let [b0, b1, b2] = uniform_triangle(u);
         let p = l.v[0] * b0 + l.v[1] * b1 + l.v[2] * b2;
         let d = p - p_ref;
@@ -187,6 +278,25 @@ impl LightSet {
             return None;
         }
         let pdf = self.pmf[i] * dist2 / (cos.abs() * l.area);
-        Some(LightSample { p, n: l.n, wi, dist, radiance, pdf })
+        Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false })
+    }
+}
+
+/// Radius of the bounding sphere of all shape vertices (0 without geometry).
+fn scene_radius(scene: &Scene) -> f32 {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for shape in &scene.shapes {
+        for &p in &shape.mesh.positions {
+            if p.is_finite() {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+    }
+    if lo.x <= hi.x {
+        0.5 * (hi - lo).length()
+    } else {
+        0.0
     }
 }

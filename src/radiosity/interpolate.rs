@@ -339,6 +339,7 @@ mod tests {
             film: FilmSettings::default(),
             sampler: SamplerSettings::default(),
             integrator: IntegratorSettings::default(),
+            lights: vec![],
             warnings: vec![],
         };
         RadiosityMesh::build(&scene, crate::radiosity::Subdivision::MaxArea(max_area)).unwrap()

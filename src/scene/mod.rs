@@ -1,5 +1,11 @@
 //! Scene description and loaders.
 //!
+//! [`load`] picks the reader by extension: Wavefront OBJ + MTL ([`load_obj`])
+//! and glTF 2.0 / GLB ([`load_gltf`]) besides pbrt-v4. Mesh files get a
+//! default camera framing the model, a default "sky light" (a two-sided
+//! emissive quad above the model, with a warning) when nothing emits, and
+//! film defaults 1024×768, 64 spp Sobol, path max depth 5, `stem.exr`.
+//!
 //! [`load`] and [`load_str`] read a subset of the pbrt-v4 scene format into a
 //! [`Scene`]; [`builtin`] returns scenes compiled into the binary. Failures
 //! are [`SceneError`]s (one line each, with `file:line:col` when there is a
@@ -18,11 +24,31 @@
 
 mod builtin;
 mod error;
+mod gltf;
 mod model;
+mod obj;
 mod pbrt;
 pub mod ply;
 
 pub use builtin::{builtin, builtin_names};
 pub use error::SceneError;
+pub use gltf::load_gltf;
 pub use model::*;
-pub use pbrt::{load, load_str};
+pub use obj::load_obj;
+pub use pbrt::load_str;
+
+use std::path::Path;
+
+/// Loads a scene file, choosing the reader by extension (case-insensitive):
+/// `.obj` → [`load_obj`] (Wavefront OBJ + MTL), `.gltf`/`.glb` →
+/// [`load_gltf`] (glTF 2.0), anything else (including `.pbrt`) → the pbrt-v4
+/// reader. OBJ and glTF files get default camera, light and render settings
+/// where the file has none (documented on the loaders).
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match ext.as_str() {
+        "obj" => load_obj(path),
+        "gltf" | "glb" => load_gltf(path),
+        _ => pbrt::load(path),
+    }
+}

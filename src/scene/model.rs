@@ -5,6 +5,8 @@ use crate::material::Material;
 use crate::math::{Mat4, Vec2};
 use crate::spectrum::Rgb;
 
+pub use crate::light::{EnvMapping, EnvironmentMap, LightDesc};
+
 /// A whole scene: geometry, materials, emitters, camera and render settings.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -20,6 +22,9 @@ pub struct Scene {
     pub sampler: SamplerSettings,
     /// Integrator settings.
     pub integrator: IntegratorSettings,
+    /// Point, spot, distant and infinite lights (`LightSource`); area lights
+    /// are [`Shape::emission`].
+    pub lights: Vec<LightDesc>,
     /// Warnings produced while loading (`file:line:col: message`).
     pub warnings: Vec<String>,
 }
@@ -185,6 +190,7 @@ impl Default for Scene {
             film: FilmSettings::default(),
             sampler: SamplerSettings::default(),
             integrator: IntegratorSettings::default(),
+            lights: Vec::new(),
             warnings: Vec::new(),
         }
     }

@@ -7,7 +7,7 @@ use std::rc::Rc;
 use glam::DMat4;
 
 use super::params::{Param, ParamList};
-use super::{materials, shapes, Loc, Result};
+use super::{lights, materials, shapes, Loc, Result};
 use crate::material::Material;
 use crate::scene::{
     AreaEmission, CameraDesc, FilmSettings, IntegratorSettings, NamedMaterial, SamplerSettings, Scene, SceneError,
@@ -93,6 +93,7 @@ pub(crate) struct Builder {
     slots: Vec<MaterialSlot>,
     named: HashMap<String, usize>,
     shapes: Vec<(Shape, MatRef)>,
+    lights: Vec<crate::light::LightDesc>,
     in_object: bool,
     warned_transform_begin: bool,
     /// End of the top-level file, for errors found when finishing.
@@ -132,6 +133,7 @@ impl Builder {
             slots: vec![default_material],
             named: HashMap::new(),
             shapes: Vec::new(),
+            lights: Vec::new(),
             in_object: false,
             warned_transform_begin: false,
             eof: None,
@@ -419,15 +421,14 @@ impl Builder {
         Ok(())
     }
 
-    /// `LightSource type params` (none supported yet).
-    pub fn light_source(&mut self, ty: &str, _own: Vec<Rc<Param>>, loc: Loc) -> Result<()> {
+    /// `LightSource type params` (point, spot, distant, infinite).
+    pub fn light_source(&mut self, ty: &str, own: Vec<Rc<Param>>, loc: Loc) -> Result<()> {
         self.require_world("LightSource", &loc)?;
-        match ty {
-            "point" | "spot" | "distant" | "infinite" | "goniometric" | "projection" => {
-                Err(loc.error(format!("light {ty:?} is not supported yet")))
-            }
-            _ => Err(loc.error(format!("unknown light {ty:?}"))),
-        }
+        let params = ParamList::new(own, &self.gs.light_attrs);
+        let light = lights::make_light(ty, &params, &self.gs.ctm[0], &loc, &mut self.warnings)?;
+        params.report_unused(&mut self.warnings);
+        self.lights.push(light);
+        Ok(())
     }
 
     // ---- shapes ------------------------------------------------------------
@@ -491,10 +492,10 @@ impl Builder {
             };
             shapes.push(shape);
         }
-        if shapes.is_empty() {
+        if shapes.is_empty() && self.lights.is_empty() {
             return Err(SceneError::Invalid { message: "scene has no shapes".into() });
         }
-        if !shapes.iter().any(|s| s.emission.is_some()) {
+        if !shapes.iter().any(|s| s.emission.is_some()) && self.lights.is_empty() {
             self.warnings.push(format!("{}: scene has no light sources; the image will be black", self.file));
         }
         Ok(Scene {
@@ -504,6 +505,7 @@ impl Builder {
             film: self.film,
             sampler: self.sampler,
             integrator: self.integrator,
+            lights: self.lights,
             warnings: self.warnings,
         })
     }

@@ -8,6 +8,7 @@
 
 mod build;
 mod lexer;
+mod lights;
 mod materials;
 mod options;
 mod params;

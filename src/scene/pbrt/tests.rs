@@ -318,7 +318,10 @@ fn block_errors() {
         err(&scene("", "ObjectBegin \"o\"\nAttributeEnd\n")),
         "t.pbrt:4:1: mismatched nesting: ObjectBegin at t.pbrt:3:1 is still open at AttributeEnd"
     );
-    assert_eq!(err(&scene("", "LightSource \"point\"\n")), "t.pbrt:3:1: light \"point\" is not supported yet");
+    assert_eq!(
+        err(&scene("", "LightSource \"goniometric\"\n")),
+        "t.pbrt:3:1: light \"goniometric\" is not supported yet"
+    );
     assert_eq!(err(&scene("", "Shape \"sphere\"\n")), "t.pbrt:3:1: shape \"sphere\" is not supported yet");
     assert_eq!(
         err(&scene("", "Shape \"plymesh\" \"string filename\" \"a.ply\"\n")),
