@@ -22,6 +22,7 @@
 //!   brute-force loop over that test.
 
 mod build;
+mod pair;
 #[cfg(test)]
 mod tests;
 
@@ -136,8 +137,14 @@ pub struct Hit {
 /// and shared read-only across threads (`Send + Sync`).
 #[derive(Clone)]
 pub struct Bvh {
-    /// Nodes in depth-first order; empty when there are no triangles.
+    /// Build output: binary nodes in depth-first order (kept for the
+    /// structural tests only; traversal uses `pairs`).
+    #[cfg(test)]
     nodes: Vec<Node>,
+    /// Traversal nodes: both children's boxes per node (see [`pair`]).
+    pairs: Vec<pair::PairNode>,
+    /// The whole tree when it is a single leaf.
+    root_leaf: Option<pair::ChildRef>,
     /// Triangle vertices in leaf order.
     tris: Vec<[Vec3; 3]>,
     /// For each entry of `tris`, the caller's triangle index.
@@ -157,9 +164,6 @@ struct RayBoxes {
     neg: u32,
 }
 
-/// Added to the far distances: `w` lanes (node payload times zero) become +inf.
-const FAR_W: Vec4 = Vec4::new(0.0, 0.0, 0.0, f32::INFINITY);
-
 impl RayBoxes {
     #[inline(always)]
     fn new(ray: &Ray) -> RayBoxes {
@@ -174,21 +178,6 @@ impl RayBoxes {
         let d = ray.d;
         let neg = (d.x < 0.0) as u32 | ((d.y < 0.0) as u32) << 1 | ((d.z < 0.0) as u32) << 2;
         RayBoxes { o: ray.o.extend(0.0), inv_d: Vec4::new(inv(d.x), inv(d.y), inv(d.z), 0.0), neg }
-    }
-
-    /// Does the ray overlap the node's box within `[0, t_max]`?
-    ///
-    /// With a finite inverse direction and finite bounds no NaN arises, so
-    /// plain SIMD min/max order the slab distances. A zero direction
-    /// component gives `0` for a plane through the origin and `±huge`
-    /// otherwise, which is exactly the inside/outside-the-slab answer.
-    #[inline(always)]
-    fn hits(&self, n: &Node, t_max: f32) -> bool {
-        let t_lo = (n.lo - self.o) * self.inv_d;
-        let t_hi = (n.hi - self.o) * self.inv_d;
-        let t0 = t_lo.min(t_hi).max_element().max(0.0);
-        let t1 = (t_lo.max(t_hi) + FAR_W).min_element().min(t_max);
-        t0 <= t1 * SLAB_SCALE
     }
 }
 
@@ -206,13 +195,22 @@ impl Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let (nodes, prims, bounds) = build::build(triangles);
         let tris = prims.iter().map(|&i| triangles[i as usize]).collect();
-        Bvh { nodes, tris, prims, bounds }
+        let (pairs, root_leaf) = pair::convert(&nodes);
+        Bvh {
+            #[cfg(test)]
+            nodes,
+            pairs,
+            root_leaf,
+            tris,
+            prims,
+            bounds,
+        }
     }
 
     /// Closest hit with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        if self.nodes.is_empty() {
+        if self.tris.is_empty() {
             return None;
         }
         let wr = WatertightRay::new(ray);
@@ -227,7 +225,7 @@ impl Bvh {
     /// first hit found.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.nodes.is_empty() {
+        if self.tris.is_empty() {
             return false;
         }
         let wr = WatertightRay::new(ray);
@@ -245,12 +243,16 @@ impl Bvh {
 
     /// Number of nodes (interior and leaves).
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        if self.root_leaf.is_some() {
+            1
+        } else {
+            2 * self.pairs.len() + usize::from(!self.pairs.is_empty())
+        }
     }
 
     /// Bytes held by the BVH: nodes, triangle vertices and the index map.
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node>()
+        self.pairs.len() * std::mem::size_of::<pair::PairNode>()
             + self.tris.len() * std::mem::size_of::<[Vec3; 3]>()
             + self.prims.len() * std::mem::size_of::<u32>()
     }
@@ -271,63 +273,103 @@ impl Bvh {
         let rb = RayBoxes::new(ray);
         let mut best_t = t_max;
         let mut best: Option<(usize, f32, f32)> = None;
-        let mut stack = [0u32; STACK_SIZE];
+        let leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
+            let first = c.index as usize;
+            for (j, tri) in self.tris[first..first + c.count as usize].iter().enumerate() {
+                if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, tri[0], tri[1], tri[2]) {
+                    *best_t = t;
+                    *best = Some((first + j, b1, b2));
+                }
+            }
+        };
+        if let Some(root) = self.root_leaf {
+            leaf(root, &mut best_t, &mut best);
+            return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
+        }
+        let mut stack = [(0u32, 0.0f32); STACK_SIZE];
         let mut sp = 0usize;
         let mut idx = 0usize;
         loop {
-            let node = &self.nodes[idx];
-            if rb.hits(node, best_t) {
-                let count = node.count();
-                let first = node.offset() as usize;
-                if count == 0 {
-                    // Nearer child first: the second child holds the upper
-                    // side of the split, so go there first for negative d.
-                    let (near, far) = if rb.neg >> node.axis() & 1 != 0 { (first, idx + 1) } else { (idx + 1, first) };
-                    stack[sp] = far as u32;
-                    sp += 1;
-                    idx = near;
+            let node = &self.pairs[idx];
+            let (h0, h1, n0, n1) = node.hits(&rb, best_t, SLAB_SCALE);
+            // Front-to-back: child 1 holds the upper side of the split.
+            let swap = rb.neg >> node.axis & 1 != 0;
+            let (first, second, hf, hs, nf, ns) = if swap {
+                (node.child[1], node.child[0], h1, h0, n1, n0)
+            } else {
+                (node.child[0], node.child[1], h0, h1, n0, n1)
+            };
+            let mut next: Option<u32> = None;
+            for (c, h, n) in [(first, hf, nf), (second, hs, ns)] {
+                if !h {
                     continue;
                 }
-                for (j, tri) in self.tris[first..first + count].iter().enumerate() {
-                    if let Some((t, b1, b2)) = wr.hit::<K>(best_t, tri[0], tri[1], tri[2]) {
-                        best_t = t;
-                        best = Some((first + j, b1, b2));
-                    }
+                if c.count > 0 {
+                    leaf(c, &mut best_t, &mut best);
+                } else if next.is_none() {
+                    next = Some(c.index);
+                } else {
+                    stack[sp] = (c.index, n);
+                    sp += 1;
                 }
             }
-            if sp == 0 {
-                break;
+            if let Some(n) = next {
+                idx = n as usize;
+                continue;
             }
-            sp -= 1;
-            idx = stack[sp] as usize;
+            // Pop, skipping nodes that start beyond the closest hit so far.
+            loop {
+                if sp == 0 {
+                    return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
+                }
+                sp -= 1;
+                let (n, t_near) = stack[sp];
+                if t_near <= best_t * SLAB_SCALE {
+                    idx = n as usize;
+                    break;
+                }
+            }
         }
-        best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] })
     }
 
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
     fn any<const K: usize>(&self, wr: &WatertightRay, ray: &Ray, t_max: f32) -> bool {
+        let leaf = |c: pair::ChildRef| {
+            let first = c.index as usize;
+            self.tris[first..first + c.count as usize]
+                .iter()
+                .any(|tri| wr.hit::<K>(t_max, tri[0], tri[1], tri[2]).is_some())
+        };
+        if let Some(root) = self.root_leaf {
+            return leaf(root);
+        }
         let rb = RayBoxes::new(ray);
         let mut stack = [0u32; STACK_SIZE];
         let mut sp = 0usize;
         let mut idx = 0usize;
         loop {
-            let node = &self.nodes[idx];
-            if rb.hits(node, t_max) {
-                let count = node.count();
-                let first = node.offset() as usize;
-                if count == 0 {
-                    let (near, far) = if rb.neg >> node.axis() & 1 != 0 { (first, idx + 1) } else { (idx + 1, first) };
-                    stack[sp] = far as u32;
-                    sp += 1;
-                    idx = near;
+            let node = &self.pairs[idx];
+            let (h0, h1, _, _) = node.hits(&rb, t_max, SLAB_SCALE);
+            let mut next: Option<u32> = None;
+            for (c, h) in [(node.child[0], h0), (node.child[1], h1)] {
+                if !h {
                     continue;
                 }
-                for tri in &self.tris[first..first + count] {
-                    if wr.hit::<K>(t_max, tri[0], tri[1], tri[2]).is_some() {
+                if c.count > 0 {
+                    if leaf(c) {
                         return true;
                     }
+                } else if next.is_none() {
+                    next = Some(c.index);
+                } else {
+                    stack[sp] = c.index;
+                    sp += 1;
                 }
+            }
+            if let Some(n) = next {
+                idx = n as usize;
+                continue;
             }
             if sp == 0 {
                 return false;

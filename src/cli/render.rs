@@ -31,7 +31,7 @@ pub enum SamplerArg {
 /// Arguments of `eclat render`.
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A pbrt-v4 scene file, or a built-in scene name (default: cornell-box).
+    /// A scene file (pbrt-v4 `.pbrt`, Wavefront `.obj`, glTF `.gltf`/`.glb`), or a built-in scene name (default: cornell-box).
     pub scene: Option<String>,
     /// Samples per pixel (overrides the scene's `pixelsamples`).
     #[arg(long)]
