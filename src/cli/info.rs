@@ -45,6 +45,8 @@ fn human(bytes: usize) -> String {
 /// Everything `info` reports, computed once for both output forms.
 struct Summary {
     materials_by_type: BTreeMap<&'static str, usize>,
+    /// `LightSource` lights by type (point, spot, distant, infinite).
+    other_lights: BTreeMap<&'static str, usize>,
     lights: usize,
     power: f32,
     camera_position: Vec3,
@@ -57,10 +59,21 @@ fn summarise(scene: &Scene) -> Summary {
         *materials_by_type.entry(m.material.type_name()).or_insert(0) += 1;
     }
     let lights = scene.shapes.iter().filter(|s| s.emission.is_some()).count();
-    let power = LightSet::from_scene(scene).0.total_power();
+    let mut other_lights = BTreeMap::new();
+    for l in &scene.lights {
+        let kind = match l {
+            eclat::scene::LightDesc::Point { .. } => "point",
+            eclat::scene::LightDesc::Spot { .. } => "spot",
+            eclat::scene::LightDesc::Distant { .. } => "distant",
+            eclat::scene::LightDesc::Infinite { .. } => "infinite",
+        };
+        *other_lights.entry(kind).or_insert(0) += 1;
+    }
+    // `max` also turns the empty sum's -0.0 into 0.
+    let power = LightSet::from_scene(scene).0.total_power().max(0.0);
     let camera_position = scene.camera.world_from_camera.transform_point3(Vec3::ZERO);
     let memory = scene.shapes.iter().map(|s| mesh_bytes(&s.mesh)).sum();
-    Summary { materials_by_type, lights, power, camera_position, memory }
+    Summary { materials_by_type, other_lights, lights, power, camera_position, memory }
 }
 
 fn material_name(scene: &Scene, i: usize) -> String {
@@ -92,6 +105,7 @@ fn print_json(scene: &Scene, name: &str, s: &Summary) {
         "materials": scene.materials.len(),
         "materials_by_type": s.materials_by_type,
         "area_lights": { "count": s.lights, "total_power": s.power },
+        "lights_by_type": s.other_lights,
         "camera": { "position": [p.x, p.y, p.z], "fov_degrees": scene.camera.fov_degrees },
         "film": {
             "xresolution": scene.film.xresolution,
@@ -129,6 +143,10 @@ fn print_text(scene: &Scene, name: &str, s: &Summary) {
     let by_type: Vec<String> = s.materials_by_type.iter().map(|(t, n)| format!("{t} {n}")).collect();
     println!("materials: {} ({})", scene.materials.len(), by_type.join(", "));
     println!("area lights: {} shape(s), total power {:.6} W", s.lights, s.power);
+    if !s.other_lights.is_empty() {
+        let by_type: Vec<String> = s.other_lights.iter().map(|(t, n)| format!("{t} {n}")).collect();
+        println!("other lights: {} ({})", scene.lights.len(), by_type.join(", "));
+    }
     let p = s.camera_position;
     println!("camera: perspective at ({:.4}, {:.4}, {:.4}), fov {} deg", p.x, p.y, p.z, scene.camera.fov_degrees);
     let f = &scene.film;
