@@ -36,6 +36,24 @@ impl TriangleMesh {
         let [a, b, c] = self.triangle(i);
         0.5 * (b - a).cross(c - a).length()
     }
+    /// Unit front normal and area of triangle `i`, by the scene convention:
+    /// the geometric normal `(b − a) × (c − a)`, flipped to the side of the
+    /// shading normals when the mesh has them. Zero normal for degenerate triangles.
+    pub fn front_normal(&self, i: usize) -> (Vec3, f32) {
+        let [a, b, c] = self.triangle(i);
+        let cr = (b - a).cross(c - a);
+        let len = cr.length();
+        let mut n = if len > 0.0 { cr / len } else { Vec3::ZERO };
+        if !self.normals.is_empty() {
+            let [ia, ib, ic] = self.indices[i];
+            let ns = self.normals[ia as usize] + self.normals[ib as usize] + self.normals[ic as usize];
+            if ns.dot(n) < 0.0 {
+                n = -n;
+            }
+        }
+        (n, 0.5 * len)
+    }
+
     /// Total surface area.
     pub fn area(&self) -> f32 {
         (0..self.len()).map(|i| self.triangle_area(i)).sum()

@@ -102,21 +102,10 @@ impl LightSet {
                     continue;
                 };
                 let v = shape.mesh.triangle(i);
-                let c = (v[1] - v[0]).cross(v[2] - v[0]);
-                let area = 0.5 * c.length();
-                if !(area > 0.0) {
+                let (n, area) = shape.mesh.front_normal(i);
+                if !(area > 0.0) || n == Vec3::ZERO {
                     prim_light.push(u32::MAX);
                     continue;
-                }
-                let mut n = c.normalize();
-                if !shape.mesh.normals.is_empty() {
-                    let [a, b, cc] = shape.mesh.indices[i];
-                    let ns = shape.mesh.normals[a as usize]
-                        + shape.mesh.normals[b as usize]
-                        + shape.mesh.normals[cc as usize];
-                    if ns.dot(n) < 0.0 {
-                        n = -n;
-                    }
                 }
                 prim_light.push(lights.len() as u32);
                 lights.push(TriangleLight { v, n, area, radiance: e.radiance, two_sided: e.two_sided });

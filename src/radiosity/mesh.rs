@@ -122,27 +122,6 @@ pub struct RadiosityMesh {
     pub warnings: Vec<String>,
 }
 
-fn tri_normal_area(a: Vec3, b: Vec3, c: Vec3) -> (Vec3, f32) {
-    let n = (b - a).cross(c - a);
-    let l = n.length();
-    (if l > 0.0 { n / l } else { Vec3::ZERO }, 0.5 * l)
-}
-
-/// Front normal of triangle `i` of `shape`, following the scene's orientation
-/// convention (geometric normal flipped toward the shading normals).
-fn front_normal(mesh: &crate::geometry::TriangleMesh, i: usize) -> (Vec3, f32) {
-    let [a, b, c] = mesh.triangle(i);
-    let (mut n, area) = tri_normal_area(a, b, c);
-    if !mesh.normals.is_empty() {
-        let [ia, ib, ic] = mesh.indices[i];
-        let ns = mesh.normals[ia as usize] + mesh.normals[ib as usize] + mesh.normals[ic as usize];
-        if ns.dot(n) < 0.0 {
-            n = -n;
-        }
-    }
-    (n, area)
-}
-
 impl RadiosityMesh {
     /// Builds patches and elements for every shape of `scene`.
     pub fn build(scene: &Scene, subdivision: Subdivision) -> Result<RadiosityMesh, RadiosityError> {
@@ -367,7 +346,7 @@ fn group_polygons(mesh: &crate::geometry::TriangleMesh, degenerate: &mut usize) 
     let n = mesh.len();
     let mut info = Vec::with_capacity(n);
     for i in 0..n {
-        let (nrm, area) = front_normal(mesh, i);
+        let (nrm, area) = mesh.front_normal(i);
         // Corner order CCW about the front normal.
         let [a, b, c] = mesh.indices[i];
         let (pa, pb, pc) = (mesh.positions[a as usize], mesh.positions[b as usize], mesh.positions[c as usize]);

@@ -155,31 +155,29 @@ pub fn solve(mesh: &RadiosityMesh, rows: &dyn RowSource, opts: &SolveOptions, ob
     let mut row = Vec::new();
     match opts.solver {
         Solver::Jacobi | Solver::GaussSeidel => {
-            let mut next = sol.radiance.clone();
-            let mut resid = vec![Rgb::ZERO; n];
+            // One read of each row per sweep: it gives both the gather from
+            // the iterate entering the sweep (hence that iterate's exact
+            // residual r = E + ρFB − B) and, for Gauss–Seidel, the gather from
+            // the values already updated in this sweep. The logged residual is
+            // that of the iterate entering the sweep; the returned one, a sweep
+            // further, is at least as converged (the iteration contracts).
+            let gauss_seidel = opts.solver == Solver::GaussSeidel;
+            let mut prev = sol.radiance.clone();
             for it in 1..=opts.max_iterations {
                 for i in 0..n {
                     rows.row(i, &mut row);
-                    let src = if opts.solver == Solver::Jacobi { &sol.radiance } else { &next };
-                    let mut g = Rgb::ZERO;
+                    let (mut g_prev, mut g_cur) = (Rgb::ZERO, Rgb::ZERO);
                     for &(j, f) in &row {
-                        g += src[j as usize] * f;
+                        g_prev += prev[j as usize] * f;
+                        if gauss_seidel {
+                            g_cur += sol.radiance[j as usize] * f;
+                        }
                     }
-                    next[i] = emission[i] + rho[i] * g;
+                    sol.unshot[i] = emission[i] + rho[i] * g_prev - prev[i];
+                    sol.radiance[i] = emission[i] + rho[i] * if gauss_seidel { g_cur } else { g_prev };
                 }
-                // Residual of the new iterate: r = E + ρFB − B.
-                for i in 0..n {
-                    rows.row(i, &mut row);
-                    let mut g = Rgb::ZERO;
-                    for &(j, f) in &row {
-                        g += next[j as usize] * f;
-                    }
-                    resid[i] = emission[i] + rho[i] * g - next[i];
-                }
-                std::mem::swap(&mut sol.radiance, &mut next);
-                next.copy_from_slice(&sol.radiance);
-                sol.unshot.copy_from_slice(&resid);
-                let rel = residual_power(mesh, &resid) / emitted;
+                prev.copy_from_slice(&sol.radiance);
+                let rel = residual_power(mesh, &sol.unshot) / emitted;
                 sol.log.push(ConvergenceRecord { iteration: it, residual: rel, time: t0.elapsed().as_secs_f64() });
                 observer(it, &sol);
                 if rel < opts.tolerance {
