@@ -4,7 +4,7 @@ use crate::accel::Bvh;
 use crate::geometry::Ray;
 use crate::light::LightSet;
 use crate::material::Bsdf;
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 
@@ -36,6 +36,9 @@ pub struct SurfaceHit {
     pub ng: Vec3,
     /// Unit shading normal (on the same side as `ng`).
     pub ns: Vec3,
+    /// Surface (texture) coordinates: interpolated mesh uvs, or pbrt's
+    /// per-triangle default `(0,0), (1,0), (1,1)` when the mesh has none.
+    pub uv: Vec2,
     /// Global triangle index.
     pub prim: u32,
     /// Light index of the triangle or `u32::MAX`.
@@ -89,7 +92,21 @@ impl<'a> World<'a> {
                 n
             }
         };
-        Some(SurfaceHit { p, t: hit.t, ng, ns, prim: hit.prim, light: self.prim_light[hit.prim as usize], shape: si })
+        let uv = if mesh.uvs.is_empty() {
+            Vec2::new(hit.b1 + hit.b2, hit.b2)
+        } else {
+            mesh.uvs[ia as usize] * b0 + mesh.uvs[ib as usize] * hit.b1 + mesh.uvs[ic as usize] * hit.b2
+        };
+        Some(SurfaceHit {
+            p,
+            t: hit.t,
+            ng,
+            ns,
+            uv,
+            prim: hit.prim,
+            light: self.prim_light[hit.prim as usize],
+            shape: si,
+        })
     }
 
     /// True when something blocks `ray` within `(0, t_max)`.
