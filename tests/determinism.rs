@@ -34,6 +34,20 @@ fn bit_identical_across_thread_counts() {
     assert!(a.data != d.data, "the seed must change the image");
 }
 
+/// Bidirectional path tracing splats light paths into any pixel from any
+/// thread; the fixed-point splat buffer keeps the image bit-identical.
+#[test]
+fn bdpt_bit_identical_across_thread_counts() {
+    let mut scene = cornell(32, 4);
+    scene.integrator.kind = eclat::scene::IntegratorKind::Bdpt;
+    scene.integrator.max_depth = 5;
+    let opts = RenderOptions::full(&scene);
+    let a = render_in_pool(&scene, &opts, 1).resolve();
+    let b = render_in_pool(&scene, &opts, 2).resolve();
+    let c = render_in_pool(&scene, &opts, 3).resolve();
+    assert!(a.data == b.data && a.data == c.data);
+}
+
 #[test]
 fn crop_tiles_merge_exactly() {
     let scene = cornell(40, 4);

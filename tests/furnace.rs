@@ -56,6 +56,19 @@ fn direct_gives_two_terms() {
     }
 }
 
+/// Bidirectional path tracing: every strategy, including light vertices
+/// splatted onto the film through the pinhole (t = 1), must add up to the
+/// same series.
+#[test]
+fn bdpt_gives_the_series_unbounded_and_truncated() {
+    for sampler in [SamplerKind::Sobol, SamplerKind::Independent] {
+        check(0.6, 1.0, 100_000, IntegratorKind::Bdpt, sampler, 1.0 / (1.0 - 0.6));
+        for k in [0u32, 1, 2, 4] {
+            check(0.7, 2.0, k, IntegratorKind::Bdpt, sampler, series(0.7, 2.0, k));
+        }
+    }
+}
+
 /// The test must be able to fail: a wrong expectation (the series one term
 /// short) is rejected.
 #[test]

@@ -17,6 +17,8 @@ pub enum IntegratorArg {
     Path,
     /// Direct lighting only (Le + R Le).
     Direct,
+    /// Bidirectional path tracing.
+    Bdpt,
 }
 
 /// Sampler choice on the command line.
@@ -156,6 +158,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         scene.integrator.kind = match i {
             IntegratorArg::Path => IntegratorKind::Path,
             IntegratorArg::Direct => IntegratorKind::Direct,
+            IntegratorArg::Bdpt => IntegratorKind::Bdpt,
         };
     }
     if let Some(s) = a.sampler {

@@ -11,10 +11,12 @@
 
 mod filter;
 mod partial;
+mod splat;
 
 pub use crate::image::RgbImage;
 pub use filter::{Filter, FilterSample};
 pub use partial::{read_partial, write_partial, PartialMeta};
+pub use splat::SplatBuffer;
 
 use crate::image::ImageError;
 use crate::scene::FilmSettings;

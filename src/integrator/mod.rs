@@ -4,10 +4,12 @@
 //! path made before reaching the eye — the terms of the Neumann series
 //! `L = Le + R Le + R² Le + …` — into caller-provided layers.
 
+mod bdpt;
 mod direct;
 mod path;
 mod world;
 
+pub use bdpt::{BdptIntegrator, BdptScratch, SplatTarget};
 pub use direct::DirectIntegrator;
 pub use path::PathIntegrator;
 pub use world::{SurfaceHit, World};
@@ -49,6 +51,8 @@ pub enum Integrator {
     Path(PathIntegrator),
     /// Direct lighting only.
     Direct(DirectIntegrator),
+    /// Bidirectional path tracing (needs a [`SplatTarget`]; see [`Integrator::li`]).
+    Bdpt(BdptIntegrator),
 }
 
 impl Integrator {
@@ -57,11 +61,17 @@ impl Integrator {
         match settings.kind {
             IntegratorKind::Path => Integrator::Path(PathIntegrator { max_depth: settings.max_depth }),
             IntegratorKind::Direct => Integrator::Direct(DirectIntegrator),
+            IntegratorKind::Bdpt => Integrator::Bdpt(BdptIntegrator { max_depth: settings.max_depth }),
         }
     }
 
     /// Radiance arriving at the camera along `ray` (from direction `-ray.d`).
     /// `layers`, if not empty, receives the same estimate split by reflection count.
+    ///
+    /// Bidirectional path tracing splats part of its estimate onto the film,
+    /// which needs the render driver ([`crate::render::render_world`] calls
+    /// [`BdptIntegrator::li`]); without a film it is estimated here by path
+    /// tracing with the same depth (the same converged value).
     #[inline]
     pub fn li(
         &self,
@@ -74,6 +84,7 @@ impl Integrator {
         match self {
             Integrator::Path(p) => p.li(world, ray, stream, layers, rays),
             Integrator::Direct(d) => d.li(world, ray, stream, layers, rays),
+            Integrator::Bdpt(b) => PathIntegrator { max_depth: b.max_depth }.li(world, ray, stream, layers, rays),
         }
     }
 
@@ -82,6 +93,7 @@ impl Integrator {
         match self {
             Integrator::Path(p) => p.max_depth,
             Integrator::Direct(_) => 1,
+            Integrator::Bdpt(b) => b.max_depth,
         }
     }
 }

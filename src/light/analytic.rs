@@ -52,7 +52,7 @@ pub enum LightDesc {
 }
 
 /// pbrt-v4 `SmoothStep(a, b, x)`.
-fn smooth_step(a: f32, b: f32, x: f32) -> f32 {
+pub(super) fn smooth_step(a: f32, b: f32, x: f32) -> f32 {
     if a == b {
         return if x < a { 0.0 } else { 1.0 };
     }

@@ -6,9 +6,11 @@
 //! proportion to their power.
 
 mod analytic;
+mod emission;
 mod env;
 
 pub use analytic::{EnvLight, Light, LightDesc};
+pub use emission::EmissionSample;
 pub use env::{
     equal_area_sphere_to_square, equal_area_square_to_sphere, lat_long_to_sphere, sphere_to_lat_long, Distribution2D,
     EnvMapping, EnvironmentMap,
@@ -71,6 +73,8 @@ pub struct LightSample {
     pub pdf: f32,
     /// Point, spot or distant light: no BSDF sampling can hit it (no MIS).
     pub is_delta: bool,
+    /// Index of the sampled light (area triangles first, then the others).
+    pub light: u32,
 }
 
 /// All lights of a scene with a power-proportional selection distribution.
@@ -250,6 +254,7 @@ impl LightSet {
                 radiance: inc.radiance,
                 pdf,
                 is_delta: light.is_delta(),
+                light: i as u32,
             });
         };
         let [b0, b1, b2] = uniform_triangle(u);
@@ -267,7 +272,7 @@ impl LightSet {
             return None;
         }
         let pdf = self.pmf[i] * dist2 / (cos.abs() * l.area);
-        Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false })
+        Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false, light: i as u32 })
     }
 }
 

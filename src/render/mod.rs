@@ -5,8 +5,8 @@
 //! the same for any thread count, tiling or crop.
 
 use crate::camera::PerspectiveCamera;
-use crate::film::{Film, Filter, PixelBounds};
-use crate::integrator::{Integrator, RayCounts, World};
+use crate::film::{Film, Filter, PixelBounds, SplatBuffer};
+use crate::integrator::{BdptScratch, Integrator, PathIntegrator, RayCounts, SplatTarget, World};
 use crate::math::Vec2;
 use crate::sampler::SampleStream;
 use crate::scene::Scene;
@@ -98,7 +98,14 @@ pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progr
     let mut film = Film::new(full, options.bounds, neumann_layer_names(options.neumann_layers));
     let camera = PerspectiveCamera::new(&scene.camera, full);
     let filter = Filter::new(&scene.film.filter);
-    let integrator = Integrator::new(&scene.integrator);
+    let mut integrator = Integrator::new(&scene.integrator);
+    if let Integrator::Bdpt(b) = integrator {
+        // Light subpaths start only on lights that can emit sampled rays.
+        if !world.lights.supports_emission() {
+            integrator = Integrator::Path(PathIntegrator { max_depth: b.max_depth });
+        }
+    }
+    let splats = matches!(integrator, Integrator::Bdpt(_)).then(|| SplatBuffer::for_film(&film));
     let kind = scene.sampler.kind;
     let seed = scene.sampler.seed;
     let n_layers = options.neumann_layers as usize;
@@ -108,6 +115,13 @@ pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progr
         let y = row.y;
         let mut counts = RayCounts::default();
         let mut layers = vec![Rgb::ZERO; n_layers];
+        let mut scratch = BdptScratch::default();
+        let target = splats.as_ref().map(|splats| SplatTarget {
+            camera: &camera,
+            filter: &filter,
+            splats,
+            layers: n_layers > 0,
+        });
         for x in row.x_range() {
             let pixel = y as u64 * full.0 as u64 + x as u64;
             for s in options.samples.clone() {
@@ -116,14 +130,25 @@ pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progr
                 let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
                 let ray = camera.generate_ray(p_film);
                 layers.iter_mut().for_each(|c| *c = Rgb::ZERO);
-                let l = integrator.li(world, ray, &mut stream, &mut layers, &mut counts);
+                let l = match (&integrator, &target) {
+                    (Integrator::Bdpt(b), Some(t)) => {
+                        b.li(world, t, ray, &mut stream, &mut layers, &mut counts, &mut scratch)
+                    }
+                    _ => integrator.li(world, ray, &mut stream, &mut layers, &mut counts),
+                };
                 row.add_sample(x, fs.weight, l, &layers);
             }
         }
         rays.fetch_add(counts.total(), Ordering::Relaxed);
         progress.advance(1);
     });
-    let render_time = t0.elapsed();
     let samples = options.bounds.area() as u64 * (options.samples.end.saturating_sub(options.samples.start)) as u64;
+    if let Some(splats) = &splats {
+        // Every camera sample traced one light subpath; a splat estimates the
+        // whole film's measurement, so each pixel gets (pixels / paths) of it.
+        let pixels = full.0 as f64 * full.1 as f64;
+        splats.fold_into(&mut film, pixels / samples.max(1) as f64);
+    }
+    let render_time = t0.elapsed();
     (film, RenderStats { render_time, build_time: Duration::ZERO, samples, rays: rays.load(Ordering::Relaxed) })
 }

@@ -139,6 +139,8 @@ pub enum IntegratorKind {
     Path,
     /// Direct lighting only (one reflection of emitted light, plus emission).
     Direct,
+    /// Bidirectional path tracing (camera and light subpaths, all connections, MIS).
+    Bdpt,
 }
 
 /// Integrator settings (pbrt `Integrator`).

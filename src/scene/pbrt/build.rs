@@ -8,6 +8,7 @@ use glam::DMat4;
 
 use super::params::{Param, ParamList};
 use super::{lights, materials, shapes, Loc, Result};
+use crate::light::LightDesc;
 use crate::material::Material;
 use crate::scene::{
     AreaEmission, CameraDesc, FilmSettings, IntegratorSettings, NamedMaterial, SamplerSettings, Scene, SceneError,
@@ -497,6 +498,14 @@ impl Builder {
         }
         if !shapes.iter().any(|s| s.emission.is_some()) && self.lights.is_empty() {
             self.warnings.push(format!("{}: scene has no light sources; the image will be black", self.file));
+        }
+        if self.integrator.kind == crate::scene::IntegratorKind::Bdpt
+            && self.lights.iter().any(|l| matches!(l, LightDesc::Distant { .. } | LightDesc::Infinite { .. }))
+        {
+            self.warnings.push(format!(
+                "{}: integrator \"bdpt\" does not start light subpaths on distant or infinite lights; rendered with \"path\"",
+                self.file
+            ));
         }
         Ok(Scene {
             shapes,

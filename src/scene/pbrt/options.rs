@@ -223,7 +223,8 @@ impl Builder {
         let (kind, substituted) = match name {
             "path" => (IntegratorKind::Path, false),
             "direct" => (IntegratorKind::Direct, false),
-            "volpath" | "bdpt" | "mlt" | "sppm" | "lightpath" | "simplepath" | "simplevolpath" | "randomwalk" => {
+            "bdpt" => (IntegratorKind::Bdpt, false),
+            "volpath" | "mlt" | "sppm" | "lightpath" | "simplepath" | "simplevolpath" | "randomwalk" => {
                 self.warn(&loc, format!("integrator {name:?} is rendered with \"path\" (same converged image)"));
                 (IntegratorKind::Path, true)
             }
@@ -242,6 +243,13 @@ impl Builder {
             self.warn(&l, "\"regularize\" is not supported; ignored");
         }
         p.ignore(&["lightsampler"]);
+        if kind == IntegratorKind::Bdpt {
+            for name in ["visualizestrategies", "visualizeweights"] {
+                if let Some((true, l)) = p.bool_opt(name)? {
+                    self.warn(&l, format!("\"{name}\" is not supported; ignored"));
+                }
+            }
+        }
         if substituted {
             p.mark_all_used();
         }

@@ -82,12 +82,19 @@ fn defaults_follow_pbrt() {
 }
 
 #[test]
+fn bdpt_integrator() {
+    let s = ok(&scene("Integrator \"bdpt\" \"integer maxdepth\" 4 \"bool visualizestrategies\" false\n", TRI));
+    assert_eq!((s.integrator.kind, s.integrator.max_depth), (IntegratorKind::Bdpt, 4));
+    assert!(!has_warning(&s, "unused"), "{:?}", s.warnings);
+}
+
+#[test]
 fn film_sampler_integrator_filter() {
     let s = ok(&scene(
         "Film \"rgb\" \"integer xresolution\" 64 \"integer yresolution\" [32] \"string filename\" \"o.exr\"\n\
          \"float cropwindow\" [0.5 0.25 -1 2] \"float iso\" 400\n\
          Sampler \"halton\" \"integer pixelsamples\" 8 \"integer seed\" -1\n\
-         Integrator \"bdpt\" \"integer maxdepth\" 3 \"bool visualizestrategies\" false\n\
+         Integrator \"volpath\" \"integer maxdepth\" 3\n\
          PixelFilter \"box\" \"float xradius\" 1",
         TRI,
     ));
@@ -97,7 +104,7 @@ fn film_sampler_integrator_filter() {
     assert_eq!((s.integrator.kind, s.integrator.max_depth), (IntegratorKind::Path, 3));
     assert_eq!(s.film.filter, FilterDesc::Box { radius: Vec2::new(1.0, 0.5) });
     assert!(has_warning(&s, "t.pbrt:3:1: sampler \"halton\" rendered with Owen-scrambled Sobol"));
-    assert!(has_warning(&s, "t.pbrt:4:1: integrator \"bdpt\" is rendered with \"path\" (same converged image)"));
+    assert!(has_warning(&s, "t.pbrt:4:1: integrator \"volpath\" is rendered with \"path\" (same converged image)"));
     assert!(has_warning(&s, "t.pbrt:2:36: film \"iso\""));
     assert!(!has_warning(&s, "unused"), "{:?}", s.warnings);
 
