@@ -371,3 +371,53 @@ fn environment_maps_load_with_their_mapping() {
     assert_eq!(im.mapping, EnvMapping::EqualArea);
     assert!(world_from_light.abs_diff_eq(Mat4::from_rotation_x(90f32.to_radians()), 1e-6));
 }
+
+/// Samples per pixel of the many-lights test.
+const SPP_MANY: u32 = 16;
+
+/// 400 small down-facing emitters spread over a large floor: with the light
+/// BVH each shading point mostly samples the emitters near it, with power
+/// selection it picks any of them. Both are unbiased (same mean within 5σ),
+/// the BVH with much less variance.
+#[test]
+fn light_bvh_matches_power_selection_with_lower_variance() {
+    let mut emitters = TriangleMesh::default();
+    for i in 0..20 {
+        for j in 0..20 {
+            let c = Vec3::new(-38.0 + 4.0 * i as f32, -38.0 + 4.0 * j as f32, 2.0);
+            let b = emitters.positions.len() as u32;
+            // Front faces -z: (b - a) × (c - a) points down.
+            emitters.positions.extend([c, c + Vec3::new(0.0, 0.3, 0.0), c + Vec3::new(0.3, 0.0, 0.0)]);
+            emitters.indices.push([b, b + 1, b + 2]);
+        }
+    }
+    let render_with = |sampler: LightSamplerKind, seed: u64| {
+        let mut s = plane_scene(Vec3::new(0.0, -70.0, 45.0), Vec3::ZERO, 32, SPP_MANY, vec![]);
+        s.camera.fov_degrees = 60.0;
+        s.sampler.seed = seed;
+        s.integrator.kind = IntegratorKind::Direct;
+        s.integrator.light_sampler = sampler;
+        s.materials.push(NamedMaterial { name: "lamp".into(), material: Material::Diffuse { reflectance: Rgb::ZERO } });
+        s.shapes.push(Shape {
+            mesh: emitters.clone(),
+            material: 1,
+            emission: Some(AreaEmission { radiance: Rgb::splat(50.0), two_sided: false }),
+            origin: "lamps".into(),
+        });
+        channel(&render_scene(&s).resolve(), 0)
+    };
+    let stats = |sampler| {
+        let (a, b) = (render_with(sampler, 1), render_with(sampler, 2));
+        let n = a.len() as f64;
+        let mean = (a.iter().sum::<f64>() + b.iter().sum::<f64>()) / (2.0 * n);
+        // Per-pixel variance from two independent renders: E[(a − b)²] = 2σ².
+        let var = a.iter().zip(&b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / (2.0 * n);
+        (mean, var, (var / (2.0 * n)).sqrt())
+    };
+    let (m_bvh, v_bvh, se_bvh) = stats(LightSamplerKind::Bvh);
+    let (m_pow, v_pow, se_pow) = stats(LightSamplerKind::Power);
+    eprintln!("bvh: mean {m_bvh:.5} var {v_bvh:.6}; power: mean {m_pow:.5} var {v_pow:.6}");
+    let tol = 5.0 * (se_bvh * se_bvh + se_pow * se_pow).sqrt();
+    assert!((m_bvh - m_pow).abs() < tol, "means differ: {m_bvh} vs {m_pow} (tol {tol})");
+    assert!(v_bvh < 0.25 * v_pow, "light BVH variance {v_bvh} not well below power selection's {v_pow}");
+}

@@ -59,7 +59,8 @@ impl<'a> World<'a> {
             }
         }
         let bvh = Bvh::build(&tris);
-        let (lights, prim_light) = LightSet::from_scene(scene);
+        let (mut lights, prim_light) = LightSet::from_scene(scene);
+        lights.set_use_bvh(scene.integrator.light_sampler == crate::scene::LightSamplerKind::Bvh);
         let bsdfs = scene.materials.iter().map(|m| m.material.bsdf()).collect();
         World { scene, bvh, prims, prim_light, lights, bsdfs }
     }

@@ -6,10 +6,12 @@
 //! proportion to their power.
 
 mod analytic;
+mod bvh;
 mod emission;
 mod env;
 
 pub use analytic::{EnvLight, Light, LightDesc};
+pub use bvh::{LightBounds, LightBvh};
 pub use emission::EmissionSample;
 pub use env::{
     equal_area_sphere_to_square, equal_area_square_to_sphere, lat_long_to_sphere, sphere_to_lat_long, Distribution2D,
@@ -91,6 +93,20 @@ pub struct LightSet {
     pmf: Vec<f32>,
     /// Length of shadow rays toward lights at infinity (2 × scene diameter).
     far: f32,
+    /// Light BVH over the lights with a position (triangles, point and spot
+    /// lights, in selection-index order) for next-event estimation.
+    bvh: LightBvh,
+    /// Probability that next-event estimation samples the BVH (their share
+    /// of the power); distant and infinite lights share the rest by power.
+    p_bvh: f32,
+    /// Selection index of each BVH light (`bvh` indices are positions in this list).
+    bvh_index: Vec<u32>,
+    /// For each selection index, its position in the BVH (`u32::MAX` if unbounded).
+    in_bvh: Vec<u32>,
+    /// Distant and infinite lights: (cumulative probability among them, selection index).
+    unbounded: Vec<(f32, u32)>,
+    /// Next-event estimation selects by the light BVH (else by power alone).
+    use_bvh: bool,
 }
 
 impl LightSet {
@@ -150,7 +166,84 @@ impl LightSet {
         }
         let infinite =
             others.iter().enumerate().filter(|(_, l)| matches!(l, Light::Infinite(_))).map(|(k, _)| k).collect();
-        LightSet { lights, others, infinite, cdf, pmf, far: 4.0 * radius }
+        // Bounded lights go into the light BVH.
+        let mut bounds = Vec::new();
+        let mut bvh_index = Vec::new();
+        let mut in_bvh = vec![u32::MAX; powers.len()];
+        let mut bounded_power = 0.0f64;
+        for (i, &w) in powers.iter().enumerate() {
+            let b = match lights.get(i) {
+                Some(l) => Some(LightBounds {
+                    lo: l.v[0].min(l.v[1]).min(l.v[2]),
+                    hi: l.v[0].max(l.v[1]).max(l.v[2]),
+                    phi: w as f32,
+                    w: l.n,
+                    cos_theta_o: 1.0,
+                    cos_theta_e: 0.0,
+                    two_sided: l.two_sided,
+                }),
+                None => match &others[i - lights.len()] {
+                    Light::Point { p, .. } => Some(LightBounds {
+                        lo: *p,
+                        hi: *p,
+                        phi: w as f32,
+                        w: Vec3::Z,
+                        cos_theta_o: -1.0,
+                        cos_theta_e: 0.0,
+                        two_sided: false,
+                    }),
+                    Light::Spot { p, axis, cos_start, cos_end, .. } => Some(LightBounds {
+                        lo: *p,
+                        hi: *p,
+                        phi: w as f32,
+                        w: *axis,
+                        cos_theta_o: *cos_start,
+                        cos_theta_e: (cos_end.clamp(-1.0, 1.0).acos() - cos_start.clamp(-1.0, 1.0).acos()).cos(),
+                        two_sided: false,
+                    }),
+                    _ => None,
+                },
+            };
+            if let Some(b) = b {
+                in_bvh[i] = bounds.len() as u32;
+                bvh_index.push(i as u32);
+                bounds.push(b);
+                bounded_power += w;
+            }
+        }
+        let bvh = LightBvh::build(&bounds);
+        let unbounded_power: f64 = (0..powers.len()).filter(|&i| in_bvh[i] == u32::MAX).map(|i| powers[i]).sum();
+        let n_unbounded = in_bvh.iter().filter(|&&k| k == u32::MAX).count();
+        let mut unbounded = Vec::with_capacity(n_unbounded);
+        let mut acc = 0.0f64;
+        for i in (0..powers.len()).filter(|&i| in_bvh[i] == u32::MAX) {
+            acc += if unbounded_power > 0.0 { powers[i] / unbounded_power } else { 1.0 / n_unbounded as f64 };
+            unbounded.push((acc as f32, i as u32));
+        }
+        if let Some(last) = unbounded.last_mut() {
+            last.0 = 1.0;
+        }
+        let p_bvh = if total > 0.0 {
+            (bounded_power / total) as f32
+        } else if bounds.is_empty() {
+            0.0
+        } else {
+            bounds.len() as f32 / powers.len() as f32
+        };
+        LightSet {
+            lights,
+            others,
+            infinite,
+            cdf,
+            pmf,
+            far: 4.0 * radius,
+            bvh,
+            p_bvh,
+            bvh_index,
+            in_bvh,
+            unbounded,
+            use_bvh: true,
+        }
     }
 
     /// Number of lights (area triangles and the others).
@@ -198,10 +291,48 @@ impl LightSet {
         &self.lights[i as usize]
     }
 
-    /// Probability of selecting light `i`.
+    /// Chooses how next-event estimation selects lights: by the light BVH
+    /// (`true`, the default) or by power alone.
+    pub fn set_use_bvh(&mut self, use_bvh: bool) {
+        self.use_bvh = use_bvh;
+    }
+
+    /// Probability of selecting light `i` by power (emission sampling).
     #[inline]
     pub fn pmf(&self, i: u32) -> f32 {
         self.pmf[i as usize]
+    }
+
+    /// Probability that next-event estimation at `p_ref` selects light `i`
+    /// (light BVH for lights with a position, power for the others).
+    #[inline]
+    pub fn pmf_at(&self, i: u32, p_ref: Vec3) -> f32 {
+        if !self.use_bvh {
+            return self.pmf.get(i as usize).copied().unwrap_or(0.0);
+        }
+        match self.in_bvh.get(i as usize) {
+            Some(&k) if k != u32::MAX => self.p_bvh * self.bvh.pmf(p_ref, Vec3::ZERO, k),
+            Some(_) => self.pmf[i as usize],
+            None => 0.0,
+        }
+    }
+
+    /// Chooses a light for next-event estimation at `p_ref`: `(index, probability)`.
+    #[inline]
+    fn select(&self, p_ref: Vec3, u: f32) -> Option<(usize, f32)> {
+        if !self.use_bvh {
+            let i = self.cdf.partition_point(|&c| c <= u).min(self.len() - 1);
+            return Some((i, self.pmf[i]));
+        }
+        if u < self.p_bvh {
+            let (k, pmf) = self.bvh.sample(p_ref, Vec3::ZERO, (u / self.p_bvh).min(1.0 - f32::EPSILON / 2.0))?;
+            return Some((self.bvh_index[k as usize] as usize, self.p_bvh * pmf));
+        }
+        // Distant and infinite lights by power.
+        let u = ((u - self.p_bvh) / (1.0 - self.p_bvh)).clamp(0.0, 1.0);
+        let k = self.unbounded.partition_point(|&(c, _)| c <= u).min(self.unbounded.len().checked_sub(1)?);
+        let i = self.unbounded[k].1 as usize;
+        Some((i, self.pmf[i]))
     }
 
     /// Total emitted power of the area (triangle) lights.
@@ -227,7 +358,7 @@ impl LightSet {
         if cos <= 0.0 {
             return 0.0;
         }
-        self.pmf[i as usize] * dist2 / (cos * l.area)
+        self.pmf_at(i, p_ref) * dist2 / (cos * l.area)
     }
 
     /// Chooses a light by power with `u_light` and a point on it with `u`.
@@ -236,11 +367,11 @@ impl LightSet {
         if self.is_empty() {
             return None;
         }
-        let i = self.cdf.partition_point(|&c| c <= u_light).min(self.len() - 1);
+        let (i, pmf) = self.select(p_ref, u_light)?;
         let Some(l) = self.lights.get(i) else {
             let light = &self.others[i - self.lights.len()];
             let inc = light.sample(p_ref, u)?;
-            let pdf = self.pmf[i] * inc.pdf;
+            let pdf = pmf * inc.pdf;
             if !(pdf > 0.0) {
                 return None;
             }
@@ -271,7 +402,7 @@ impl LightSet {
         if radiance.is_black() || cos == 0.0 {
             return None;
         }
-        let pdf = self.pmf[i] * dist2 / (cos.abs() * l.area);
+        let pdf = pmf * dist2 / (cos.abs() * l.area);
         Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false, light: i as u32 })
     }
 }

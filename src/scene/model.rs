@@ -150,6 +150,18 @@ pub struct IntegratorSettings {
     pub kind: IntegratorKind,
     /// Maximum number of scattering events (pbrt `maxdepth`, default 5).
     pub max_depth: u32,
+    /// How next-event estimation picks a light (pbrt `lightsampler`).
+    pub light_sampler: LightSamplerKind,
+}
+
+/// Light selection for next-event estimation (pbrt `lightsampler`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LightSamplerKind {
+    /// Light BVH: by importance from the shading point (pbrt `bvh`, the default).
+    #[default]
+    Bvh,
+    /// In proportion to emitted power, independent of the point (pbrt `power`).
+    Power,
 }
 
 impl Default for FilmSettings {
@@ -172,7 +184,7 @@ impl Default for SamplerSettings {
 
 impl Default for IntegratorSettings {
     fn default() -> Self {
-        IntegratorSettings { kind: IntegratorKind::Path, max_depth: 5 }
+        IntegratorSettings { kind: IntegratorKind::Path, max_depth: 5, light_sampler: LightSamplerKind::Bvh }
     }
 }
 

@@ -24,7 +24,7 @@ use super::{AreaEmission, CameraDesc, FilmSettings, NamedMaterial, SamplerSettin
 use crate::geometry::TriangleMesh;
 use crate::material::{Dielectric, Material, RoughConductor};
 use crate::math::{Mat4, Vec2, Vec3, Vec4};
-use crate::scene::{IntegratorKind, IntegratorSettings, SamplerKind};
+use crate::scene::{IntegratorSettings, SamplerKind};
 use crate::spectrum::Rgb;
 
 /// Default film width (and height when the file gives no aspect ratio).
@@ -371,7 +371,7 @@ pub(crate) fn finish_scene(
             ..FilmSettings::default()
         },
         sampler: SamplerSettings { kind: SamplerKind::Sobol, spp: 64, seed: 0 },
-        integrator: IntegratorSettings { kind: IntegratorKind::Path, max_depth: 5 },
+        integrator: IntegratorSettings::default(),
         warnings,
         // Other fields (e.g. lights, being added) keep their defaults.
         ..Default::default()

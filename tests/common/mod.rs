@@ -65,7 +65,7 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
             filter: FilterDesc::Box { radius: Vec2::splat(0.5) },
         },
         sampler: SamplerSettings { kind: SamplerKind::Sobol, spp, seed: 1 },
-        integrator: IntegratorSettings { kind: IntegratorKind::Path, max_depth },
+        integrator: IntegratorSettings { max_depth, ..Default::default() },
         lights: vec![],
         warnings: vec![],
     }

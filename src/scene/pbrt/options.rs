@@ -7,7 +7,9 @@ use super::build::Builder;
 use super::params::{PType, Param, ParamList};
 use super::{transform, Loc, Result};
 use crate::math::Vec2;
-use crate::scene::{CameraDesc, FilmSettings, FilterDesc, IntegratorKind, IntegratorSettings, SamplerKind};
+use crate::scene::{
+    CameraDesc, FilmSettings, FilterDesc, IntegratorKind, IntegratorSettings, LightSamplerKind, SamplerKind,
+};
 
 /// A positive `integer` parameter.
 fn positive_int(p: &ParamList, name: &str, default: u32) -> Result<u32> {
@@ -242,7 +244,22 @@ impl Builder {
         if let Some((true, l)) = p.bool_opt("regularize")? {
             self.warn(&l, "\"regularize\" is not supported; ignored");
         }
-        p.ignore(&["lightsampler"]);
+        let light_sampler = match p.string_opt("lightsampler")? {
+            None => LightSamplerKind::Bvh,
+            Some((s, l)) => match s.as_str() {
+                "bvh" => LightSamplerKind::Bvh,
+                "power" => LightSamplerKind::Power,
+                "uniform" => {
+                    self.warn(&l, "light sampler \"uniform\" is rendered with \"power\"");
+                    LightSamplerKind::Power
+                }
+                other => {
+                    return Err(
+                        l.error(format!("unknown light sampler {other:?}; expected \"bvh\", \"power\" or \"uniform\""))
+                    )
+                }
+            },
+        };
         if kind == IntegratorKind::Bdpt {
             for name in ["visualizestrategies", "visualizeweights"] {
                 if let Some((true, l)) = p.bool_opt(name)? {
@@ -254,7 +271,7 @@ impl Builder {
             p.mark_all_used();
         }
         p.report_unused(&mut self.warnings);
-        self.integrator = IntegratorSettings { kind, max_depth };
+        self.integrator = IntegratorSettings { kind, max_depth, light_sampler };
         Ok(())
     }
 

@@ -82,6 +82,15 @@ fn defaults_follow_pbrt() {
 }
 
 #[test]
+fn light_sampler_choice() {
+    let s = ok(&scene("Integrator \"path\" \"string lightsampler\" \"power\"\n", TRI));
+    assert_eq!(s.integrator.light_sampler, crate::scene::LightSamplerKind::Power);
+    assert_eq!(ok(&scene("", TRI)).integrator.light_sampler, crate::scene::LightSamplerKind::Bvh);
+    assert!(err(&scene("Integrator \"path\" \"string lightsampler\" \"exhaustive\"\n", TRI))
+        .contains("unknown light sampler \"exhaustive\""));
+}
+
+#[test]
 fn bdpt_integrator() {
     let s = ok(&scene("Integrator \"bdpt\" \"integer maxdepth\" 4 \"bool visualizestrategies\" false\n", TRI));
     assert_eq!((s.integrator.kind, s.integrator.max_depth), (IntegratorKind::Bdpt, 4));

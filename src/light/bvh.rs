@@ -1,0 +1,443 @@
+//! A light BVH for choosing which light to sample from a shading point
+//! (Conty Estevez & Kulla 2018; pbrt-v4 `BVHLightSampler`).
+//!
+//! Each node bounds its lights' positions, total power and emission
+//! directions (a cone of normals `w, θo` plus the spread `θe` of emission
+//! around each normal). From a point `p` the importance of a node is its
+//! power over the squared distance, times the cosine of the smallest angle
+//! any of its lights can make between its emission cone and `p` (and
+//! between `p`'s normal and the node). Sampling descends the tree choosing a
+//! child in proportion to importance; the probability of the light reached is
+//! the product of those choices, recomputed for MIS by replaying the light's
+//! path (a bit trail) from the root. Lights far away or facing away are
+//! chosen rarely, so the cost of next-event estimation stops growing with the
+//! number of lights.
+
+use crate::math::Vec3;
+use std::f32::consts::PI;
+
+/// What a light BVH knows about a light or a group of lights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightBounds {
+    /// Lower corner of the positions.
+    pub lo: Vec3,
+    /// Upper corner of the positions.
+    pub hi: Vec3,
+    /// Power (any consistent unit; only ratios matter).
+    pub phi: f32,
+    /// Axis of the cone of emission normals.
+    pub w: Vec3,
+    /// Cosine of the cone's half-angle (−1: all directions).
+    pub cos_theta_o: f32,
+    /// Cosine of the angle around each normal within which light is emitted
+    /// (0 for a Lambertian emitter: a hemisphere).
+    pub cos_theta_e: f32,
+    /// Emits on both sides of its normals.
+    pub two_sided: bool,
+}
+
+fn safe_sqrt(x: f32) -> f32 {
+    x.max(0.0).sqrt()
+}
+
+fn safe_acos(x: f32) -> f32 {
+    x.clamp(-1.0, 1.0).acos()
+}
+
+/// `cos(max(0, a − b))` from the cosines and sines of `a` and `b`.
+#[inline]
+fn cos_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
+    if cos_a > cos_b {
+        1.0
+    } else {
+        cos_a * cos_b + sin_a * sin_b
+    }
+}
+
+/// `sin(max(0, a − b))` from the cosines and sines of `a` and `b`.
+#[inline]
+fn sin_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
+    if cos_a > cos_b {
+        0.0
+    } else {
+        sin_a * cos_b - cos_a * sin_b
+    }
+}
+
+/// Union of two direction cones `(w, cos θ)` (pbrt-v4 `DirectionCone::Union`).
+fn cone_union(a: (Vec3, f32), b: (Vec3, f32)) -> (Vec3, f32) {
+    let (ta, tb) = (safe_acos(a.1), safe_acos(b.1));
+    let td = safe_acos(a.0.dot(b.0));
+    if (td + tb).min(PI) <= ta {
+        return a;
+    }
+    if (td + ta).min(PI) <= tb {
+        return b;
+    }
+    let to = 0.5 * (ta + td + tb);
+    if to >= PI {
+        return (a.0, -1.0);
+    }
+    let tr = to - ta;
+    let axis = a.0.cross(b.0);
+    if axis.length_squared() < 1e-12 {
+        return (a.0, -1.0);
+    }
+    let w = glam::Quat::from_axis_angle(axis.normalize(), tr) * a.0;
+    (w.normalize(), to.cos())
+}
+
+impl LightBounds {
+    /// The bounds of both `self` and `o`.
+    pub fn union(&self, o: &LightBounds) -> LightBounds {
+        if self.phi == 0.0 {
+            return *o;
+        }
+        if o.phi == 0.0 {
+            return *self;
+        }
+        let (w, cos_theta_o) = cone_union((self.w, self.cos_theta_o), (o.w, o.cos_theta_o));
+        LightBounds {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+            phi: self.phi + o.phi,
+            w,
+            cos_theta_o,
+            cos_theta_e: self.cos_theta_e.min(o.cos_theta_e),
+            two_sided: self.two_sided || o.two_sided,
+        }
+    }
+
+    fn centroid(&self) -> Vec3 {
+        0.5 * (self.lo + self.hi)
+    }
+
+    /// Importance of these lights for a point `p` with surface normal `n`
+    /// (zero `n`: a point not on a surface), pbrt-v4 `LightBounds::Importance`.
+    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let pc = self.centroid();
+        let diag = self.hi - self.lo;
+        let d2 = p.distance_squared(pc).max(0.5 * diag.length());
+        if !(d2 > 0.0) {
+            return self.phi;
+        }
+        let wi = (p - pc).normalize_or_zero();
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
+        // Cone of directions the bounding sphere subtends from p.
+        let r2 = 0.25 * diag.length_squared();
+        let dc2 = p.distance_squared(pc);
+        let cos_b = if dc2 < r2 { -1.0 } else { safe_sqrt(1.0 - r2 / dc2) };
+        let sin_b = safe_sqrt(1.0 - cos_b * cos_b);
+        let sin_o = safe_sqrt(1.0 - self.cos_theta_o * self.cos_theta_o);
+        let cos_x = cos_sub_clamped(sin_w, cos_w, sin_o, self.cos_theta_o);
+        let sin_x = sin_sub_clamped(sin_w, cos_w, sin_o, self.cos_theta_o);
+        let cos_p = cos_sub_clamped(sin_x, cos_x, sin_b, cos_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut imp = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = wi.dot(n).abs();
+            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
+            imp *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
+        }
+        if imp.is_finite() {
+            imp.max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// pbrt-v4's split cost: power × orientation measure × box area, with a
+    /// penalty for thin boxes split across their thin axis.
+    fn cost(&self, axis: usize, parent_diag: Vec3) -> f32 {
+        let theta_o = safe_acos(self.cos_theta_o);
+        let theta_e = safe_acos(self.cos_theta_e);
+        let theta_w = (theta_o + theta_e).min(PI);
+        let sin_o = theta_o.sin();
+        let m_omega = 2.0 * PI * (1.0 - self.cos_theta_o)
+            + PI / 2.0
+                * (2.0 * theta_w * sin_o - (theta_o - 2.0 * theta_w).cos() - 2.0 * theta_o * sin_o + self.cos_theta_o);
+        let kr = parent_diag.max_element() / parent_diag[axis].max(1e-20);
+        let d = self.hi - self.lo;
+        let area = 2.0 * (d.x * d.y + d.y * d.z + d.z * d.x);
+        self.phi * m_omega * kr * area.max(1e-20)
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    bounds: LightBounds,
+    /// Leaf: light index; interior: index of the second child (the first
+    /// child directly follows the node).
+    index: u32,
+    leaf: bool,
+}
+
+/// The light BVH over a fixed set of bounded lights.
+#[derive(Clone, Debug, Default)]
+pub struct LightBvh {
+    nodes: Vec<Node>,
+    /// Per light: the child choices from the root to its leaf (bit `k` set =
+    /// second child at depth `k`), behind a leading 1 bit marking the end;
+    /// 0 for lights not in the tree (zero power).
+    trails: Vec<u64>,
+}
+
+/// Depth limit (trails are 64-bit); deeper subtrees become a leaf chain of
+/// median splits, which never happens for fewer than ~2⁶⁰ lights.
+const MAX_DEPTH: u32 = 62;
+
+impl LightBvh {
+    /// Builds the tree over `lights` (indices into that slice); lights of
+    /// zero power are left out (never sampled).
+    pub fn build(lights: &[LightBounds]) -> LightBvh {
+        let mut bvh = LightBvh { nodes: Vec::new(), trails: vec![0; lights.len()] };
+        let mut items: Vec<u32> = (0..lights.len() as u32).filter(|&i| lights[i as usize].phi > 0.0).collect();
+        if !items.is_empty() {
+            bvh.build_rec(lights, &mut items, 1, 0);
+        }
+        bvh
+    }
+
+    /// True when no light can be sampled.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    fn build_rec(&mut self, lights: &[LightBounds], items: &mut [u32], trail: u64, depth: u32) -> LightBounds {
+        let at = self.nodes.len();
+        if items.len() == 1 {
+            let i = items[0];
+            let b = lights[i as usize];
+            self.nodes.push(Node { bounds: b, index: i, leaf: true });
+            self.trails[i as usize] = trail;
+            return b;
+        }
+        self.nodes.push(Node { bounds: lights[items[0] as usize], index: 0, leaf: false });
+        let mid = split(lights, items, depth);
+        let (a, b) = items.split_at_mut(mid);
+        let ba = self.build_rec(lights, a, trail << 1, depth + 1);
+        let second = self.nodes.len() as u32;
+        let bb = self.build_rec(lights, b, (trail << 1) | 1, depth + 1);
+        let bounds = ba.union(&bb);
+        self.nodes[at] = Node { bounds, index: second, leaf: false };
+        bounds
+    }
+
+    /// Chooses a light for point `p` (normal `n`, or zero) with `u`:
+    /// `(light index, probability)`, or `None` if no light matters at `p`.
+    pub fn sample(&self, p: Vec3, n: Vec3, mut u: f32) -> Option<(u32, f32)> {
+        let mut node = 0usize;
+        let mut pmf = 1.0f32;
+        loop {
+            let nd = self.nodes.get(node)?;
+            if nd.leaf {
+                return (nd.bounds.importance(p, n) > 0.0 && pmf > 0.0).then_some((nd.index, pmf));
+            }
+            let (c0, c1) = (node + 1, nd.index as usize);
+            let i0 = self.nodes[c0].bounds.importance(p, n);
+            let i1 = self.nodes[c1].bounds.importance(p, n);
+            if !(i0 + i1 > 0.0) {
+                return None;
+            }
+            let p0 = i0 / (i0 + i1);
+            if u < p0 {
+                node = c0;
+                pmf *= p0;
+                u = (u / p0).min(1.0 - f32::EPSILON / 2.0);
+            } else {
+                node = c1;
+                pmf *= 1.0 - p0;
+                u = ((u - p0) / (1.0 - p0)).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+            }
+        }
+    }
+
+    /// Probability that [`LightBvh::sample`] at `p` (normal `n`) chooses `light`.
+    pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
+        let Some(&trail) = self.trails.get(light as usize) else { return 0.0 };
+        if trail == 0 || self.nodes.is_empty() {
+            return 0.0;
+        }
+        let depth = 63 - trail.leading_zeros();
+        let mut node = 0usize;
+        let mut pmf = 1.0f32;
+        for k in (0..depth).rev() {
+            let nd = &self.nodes[node];
+            let (c0, c1) = (node + 1, nd.index as usize);
+            let i0 = self.nodes[c0].bounds.importance(p, n);
+            let i1 = self.nodes[c1].bounds.importance(p, n);
+            if !(i0 + i1 > 0.0) {
+                return 0.0;
+            }
+            if (trail >> k) & 1 == 0 {
+                pmf *= i0 / (i0 + i1);
+                node = c0;
+            } else {
+                pmf *= i1 / (i0 + i1);
+                node = c1;
+            }
+        }
+        if self.nodes[node].bounds.importance(p, n) > 0.0 {
+            pmf
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Partitions `items` for a split and returns the size of the first part:
+/// the cheapest of 12 buckets per axis by [`LightBounds::cost`], or the
+/// median on the widest axis when no split is cheaper or near the depth limit.
+fn split(lights: &[LightBounds], items: &mut [u32], depth: u32) -> usize {
+    const BUCKETS: usize = 12;
+    let mut all = lights[items[0] as usize];
+    let (mut clo, mut chi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &i in items.iter() {
+        let b = &lights[i as usize];
+        all = all.union(b);
+        clo = clo.min(b.centroid());
+        chi = chi.max(b.centroid());
+    }
+    let diag = all.hi - all.lo;
+    let extent = chi - clo;
+    let mut best: Option<(f32, usize, usize)> = None;
+    if depth + 8 < MAX_DEPTH {
+        for axis in 0..3 {
+            if !(extent[axis] > 0.0) {
+                continue;
+            }
+            let bucket = |b: &LightBounds| {
+                let t = (b.centroid()[axis] - clo[axis]) / extent[axis];
+                ((t * BUCKETS as f32) as usize).min(BUCKETS - 1)
+            };
+            let mut bins: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
+            for &i in items.iter() {
+                let b = &lights[i as usize];
+                let k = bucket(b);
+                bins[k] = Some(bins[k].map_or(*b, |x| x.union(b)));
+            }
+            for cut in 1..BUCKETS {
+                let side = |r: std::ops::Range<usize>| {
+                    bins[r]
+                        .iter()
+                        .flatten()
+                        .fold(None, |acc: Option<LightBounds>, b| Some(acc.map_or(*b, |a| a.union(b))))
+                };
+                let (Some(l), Some(r)) = (side(0..cut), side(cut..BUCKETS)) else { continue };
+                let c = l.cost(axis, diag) + r.cost(axis, diag);
+                if best.is_none_or(|(bc, _, _)| c < bc) {
+                    best = Some((c, axis, cut));
+                }
+            }
+        }
+    }
+    let n = items.len();
+    if let Some((_, axis, cut)) = best {
+        let t = |i: &u32| {
+            let c = lights[*i as usize].centroid()[axis];
+            ((((c - clo[axis]) / extent[axis]) * BUCKETS as f32) as usize).min(BUCKETS - 1) < cut
+        };
+        let mut k = 0;
+        for j in 0..n {
+            if t(&items[j]) {
+                items.swap(j, k);
+                k += 1;
+            }
+        }
+        if k > 0 && k < n {
+            return k;
+        }
+    }
+    // Median on the widest centroid axis (deterministic: ties by index).
+    let axis = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    items.sort_by(|a, b| {
+        let (ca, cb) = (lights[*a as usize].centroid()[axis], lights[*b as usize].centroid()[axis]);
+        ca.total_cmp(&cb).then(a.cmp(b))
+    });
+    n / 2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri_bounds(c: Vec3, n: Vec3, phi: f32) -> LightBounds {
+        LightBounds {
+            lo: c - Vec3::splat(0.05),
+            hi: c + Vec3::splat(0.05),
+            phi,
+            w: n,
+            cos_theta_o: 1.0,
+            cos_theta_e: 0.0,
+            two_sided: false,
+        }
+    }
+
+    fn grid() -> Vec<LightBounds> {
+        let mut v = Vec::new();
+        for i in 0..7 {
+            for j in 0..5 {
+                let c = Vec3::new(i as f32, 2.0, j as f32 * 1.3);
+                let n = if (i + j) % 3 == 0 { Vec3::Y } else { -Vec3::Y };
+                v.push(tri_bounds(c, n, 1.0 + (i * j) as f32 * 0.1));
+            }
+        }
+        v.push(tri_bounds(Vec3::new(3.0, 0.5, 3.0), Vec3::X, 0.0)); // no power
+        v
+    }
+
+    #[test]
+    fn pmf_sums_to_one_and_matches_sampling() {
+        let lights = grid();
+        let bvh = LightBvh::build(&lights);
+        for &(p, n) in &[(Vec3::new(3.0, 0.0, 2.0), Vec3::Y), (Vec3::new(-2.0, 1.0, 8.0), Vec3::ZERO)] {
+            let total: f32 = (0..lights.len() as u32).map(|i| bvh.pmf(p, n, i)).sum();
+            assert!((total - 1.0).abs() < 1e-4, "pmf sums to {total}");
+            assert_eq!(bvh.pmf(p, n, lights.len() as u32 - 1), 0.0, "zero-power light");
+            // Sampled probabilities equal the replayed pmf, and frequencies follow them.
+            let m = 20000;
+            let mut counts = vec![0u32; lights.len()];
+            for k in 0..m {
+                let u = (k as f32 + 0.5) / m as f32;
+                let (i, pmf) = bvh.sample(p, n, u).expect("some light matters");
+                assert!((pmf - bvh.pmf(p, n, i)).abs() <= 1e-5 * pmf.max(1e-3));
+                counts[i as usize] += 1;
+            }
+            for (i, &c) in counts.iter().enumerate() {
+                let expect = bvh.pmf(p, n, i as u32) * m as f32;
+                assert!((c as f32 - expect).abs() <= 2.0 + 0.01 * expect, "light {i}: {c} vs {expect}");
+            }
+        }
+    }
+
+    #[test]
+    fn lights_facing_away_are_not_chosen() {
+        // A one-sided light facing +y cannot reach a point below it.
+        let lights = vec![tri_bounds(Vec3::ZERO, Vec3::Y, 1.0), tri_bounds(Vec3::new(5.0, 0.0, 0.0), -Vec3::Y, 1.0)];
+        let bvh = LightBvh::build(&lights);
+        let p = Vec3::new(0.0, -1.0, 0.0);
+        assert_eq!(bvh.pmf(p, Vec3::ZERO, 0), 0.0);
+        assert!((bvh.pmf(p, Vec3::ZERO, 1) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn cone_union_contains_both() {
+        let (w, c) = cone_union((Vec3::X, 0.9), (Vec3::Y, 0.9));
+        let half = 0.9f32.acos();
+        for a in [Vec3::X, Vec3::Y] {
+            assert!(safe_acos(w.dot(a)) + half <= safe_acos(c) + 1e-4);
+        }
+    }
+}
