@@ -67,6 +67,7 @@ pub fn vertex_radiance(mesh: &RadiosityMesh, element: &[Rgb]) -> Vec<Rgb> {
         let done = match patch.grid {
             PatchGrid::Quad { nu, nv } => quad_patch(mesh, patch, nu, nv, element, &mut out),
             PatchGrid::Triangle { n } => triangle_patch(mesh, patch, n, element, &mut out),
+            PatchGrid::Adaptive => false,
         };
         if !done {
             average_patch(mesh, patch, element, &mut out);

@@ -39,6 +39,9 @@ pub enum PatchGrid {
         /// Divisions per edge.
         n: u32,
     },
+    /// Elements of an adaptive (hierarchical) subdivision: no grid; vertex
+    /// values are area-weighted averages of the elements that share them.
+    Adaptive,
 }
 
 /// An input polygon (triangle or planar convex quad) of one scene shape.

@@ -9,6 +9,7 @@
 pub mod display;
 pub mod export;
 pub mod form_factor;
+pub mod hierarchical;
 pub mod interpolate;
 pub mod mesh;
 pub mod solve;

@@ -1,0 +1,207 @@
+//! Links of hierarchical radiosity: a form factor with its visibility between
+//! two nodes, and the refinement oracle that decides whether to split them.
+
+use super::tree::{Hierarchy, Node};
+use crate::accel::Bvh;
+use crate::geometry::intersect::spawn_ray_to;
+use crate::radiosity::form_factor::point_to_polygon;
+use crate::sampler::mix64;
+
+/// Energy transfer from `src` to `recv`: `recv` gathers `f · B(src)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Link {
+    /// Receiving node.
+    pub recv: u32,
+    /// Source node.
+    pub src: u32,
+    /// Unoccluded form factor from the receiver's centre to the source polygon,
+    /// times the visible fraction.
+    pub f: f32,
+    /// Visible fraction (0 occluded, 1 visible, between: partial).
+    pub v: f32,
+    /// Spread (max − min) of the unoccluded point-to-polygon factor over the
+    /// receiver's quadrature points: how much the leaves below the receiver
+    /// would see differently.
+    pub df: f32,
+}
+
+/// Geometry and visibility for computing links.
+pub(super) struct LinkContext<'a> {
+    pub h: &'a Hierarchy,
+    pub bvh: &'a Bvh,
+    pub rays: u32,
+    pub seed: u64,
+}
+
+/// Do `a` and `b` face each other at all (some corner of each in front of the other)?
+#[inline]
+pub(super) fn facing(a: &Node, b: &Node) -> bool {
+    let front = |x: &Node, y: &Node| y.polygon().iter().any(|&p| (p - x.center).dot(x.normal) > 1e-6 * x.area.sqrt());
+    a.patch != b.patch && front(a, b) && front(b, a)
+}
+
+impl LinkContext<'_> {
+    /// The link from `src` to `recv`, or `None` when they exchange nothing.
+    pub fn link(&self, recv: u32, src: u32) -> Option<Link> {
+        let (r, s) = (&self.h.nodes[recv as usize], &self.h.nodes[src as usize]);
+        if !facing(r, s) {
+            return None;
+        }
+        let (f, df) = area_averaged_factor(r, s);
+        if !(f > 0.0) {
+            return None;
+        }
+        let v = self.visibility(recv, src);
+        Some(Link { recv, src, f: f * v, v, df })
+    }
+
+    /// Fraction of `rays` shadow rays between stratified points on both nodes
+    /// that are unoccluded; the points are a deterministic function of the
+    /// node pair and the seed.
+    fn visibility(&self, recv: u32, src: u32) -> f32 {
+        let n = self.rays;
+        if n == 0 {
+            return 1.0;
+        }
+        let (r, s) = (&self.h.nodes[recv as usize], &self.h.nodes[src as usize]);
+        let key = mix64(self.seed ^ mix64(((recv as u64) << 32) | src as u64));
+        let side = (n as f32).sqrt().ceil() as u32;
+        let unit = |h: u64| (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32);
+        let mut visible = 0;
+        for k in 0..n {
+            let h0 = mix64(key ^ k as u64);
+            let h1 = mix64(h0);
+            // Stratified on a side×side grid, the source's strata permuted.
+            let (a, b) = (k % side, (k / side) % side);
+            let k2 = (k * 7 + 3) % n;
+            let (c, d) = (k2 % side, (k2 / side) % side);
+            let jitter = |cell: u32, h: u64| (cell as f32 + unit(h)) / side as f32;
+            let x = r.point_at(jitter(a, h0), jitter(b, h0 << 24));
+            let y = s.point_at(jitter(c, h1), jitter(d, h1 << 24));
+            let (ray, t_max) = spawn_ray_to(x, r.normal, y, s.normal);
+            if !self.bvh.occluded(&ray, t_max) {
+                visible += 1;
+            }
+        }
+        visible as f32 / n as f32
+    }
+}
+
+/// Form factor from receiver `r` to source polygon `s`, averaged over the
+/// receiver's area: the exact point-to-polygon factor at the points of a
+/// degree-2 rule (2×2 Gauss on quads, the 3-point interior rule on
+/// triangles). Averaging over the same points for every link of a receiver
+/// keeps its factors to a partition of the enclosure summing to exactly 1.
+fn area_averaged_factor(r: &Node, s: &Node) -> (f32, f32) {
+    let poly = s.polygon();
+    // Near pairs (touching or close) get a finer rule: the point factor
+    // varies steeply (logarithmically) next to a shared edge.
+    let radius = |n: &Node| n.polygon().iter().map(|p| p.distance(n.center)).fold(0.0f32, f32::max);
+    let near = r.center.distance(s.center) < 2.0 * (radius(r) + radius(s));
+    let order = if near { 4 } else { 2 };
+    let mut sum = 0.0f64;
+    let mut count = 0usize;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut add = |v: f64| {
+        sum += v;
+        count += 1;
+        lo = lo.min(v);
+        hi = hi.max(v);
+    };
+    if r.n_corners == 4 {
+        let g = gauss(order);
+        for &(a, _) in g {
+            for &(b, _) in g {
+                add(point_to_polygon(r.point_at(a, b), r.normal, poly));
+            }
+        }
+    } else {
+        // Midpoints of a regular split of the triangle into order² sub-triangles
+        // (equal areas); order 2 gives the 4 sub-triangle centroids.
+        let c = &r.corners;
+        let n = order as f32;
+        for i in 0..order {
+            for j in 0..order - i {
+                for up in [true, false] {
+                    if !up && i + j + 1 >= order {
+                        continue;
+                    }
+                    let (a, b) = if up {
+                        ((i as f32 + 1.0 / 3.0) / n, (j as f32 + 1.0 / 3.0) / n)
+                    } else {
+                        ((i as f32 + 2.0 / 3.0) / n, (j as f32 + 2.0 / 3.0) / n)
+                    };
+                    add(point_to_polygon(c[0] + (c[1] - c[0]) * a + (c[2] - c[0]) * b, r.normal, poly));
+                }
+            }
+        }
+    }
+    ((sum / count as f64) as f32, (hi - lo) as f32)
+}
+
+/// Points on `[0, 1]` with equal weights: the 2-point Gauss–Legendre rule
+/// (exact to degree 3) for far pairs, the 4-point midpoint rule for near
+/// pairs (robust next to the logarithmic singularity of a shared edge).
+fn gauss(order: usize) -> &'static [(f32, f32)] {
+    const G2: [(f32, f32); 2] = [(0.211_324_87, 0.5), (0.788_675_1, 0.5)];
+    const M4: [(f32, f32); 4] = [(0.125, 0.25), (0.375, 0.25), (0.625, 0.25), (0.875, 0.25)];
+    if order == 2 {
+        &G2
+    } else {
+        &M4
+    }
+}
+
+/// Which end of a link to split.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Split {
+    Keep,
+    Receiver,
+    Source,
+}
+
+/// The refinement oracle, a BF criterion (Hanrahan, Salzman & Aupperle
+/// 1991) on the two errors a link makes, each compared with `epsilon` (in
+/// radiance):
+/// * the receiver's leaves all get the receiver's average factor: error
+///   `ρ · B_src · ΔF`, ΔF the factor's spread over the receiver → split the
+///   receiver;
+/// * the receiver sees the source's average radiance: error
+///   `ρ · ΔB_src · F`, ΔB the spread of the source's children (known once
+///   the source was refined for its own links) → split the source;
+/// * partial visibility (a shadow boundary crosses the link): error up to
+///   `ρ · B_src · F` → split the larger node.
+///
+/// Nodes at or below `min_area` are not split; occluded links stay.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn oracle(
+    r: &Node,
+    s: &Node,
+    link: &Link,
+    rho: f32,
+    b_src: f32,
+    db_src: f32,
+    epsilon: f32,
+    min_area: f32,
+) -> Split {
+    if link.v == 0.0 {
+        return Split::Keep;
+    }
+    let f = link.f / link.v;
+    let (can_r, can_s) = (r.area > min_area, s.area > min_area || !s.is_leaf());
+    if link.v < 1.0 && rho * b_src * f > epsilon {
+        return match (can_r, can_s) {
+            (true, true) if r.area >= s.area => Split::Receiver,
+            (true, false) => Split::Receiver,
+            (_, true) => Split::Source,
+            _ => Split::Keep,
+        };
+    }
+    if can_r && rho * b_src * link.df > epsilon {
+        return Split::Receiver;
+    }
+    if can_s && rho * db_src * f > epsilon {
+        return Split::Source;
+    }
+    Split::Keep
+}

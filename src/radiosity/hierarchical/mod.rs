@@ -1,0 +1,433 @@
+//! Hierarchical radiosity (Hanrahan, Salzman & Aupperle 1991).
+//!
+//! Classical radiosity needs a form factor for every pair of `n` elements:
+//! O(n²). Here every input patch is the root of a quadtree of elements
+//! ([`tree`]), and energy travels along **links** between nodes at whatever
+//! level is accurate enough: a link is split (its larger node subdivided)
+//! while the BF oracle `ρ · B_source · F̂` exceeds `bf_epsilon` (relative to
+//! the brightest emitter) and the node is larger than `min_area`, so large
+//! distant or dim interactions stay at coarse levels and the number of links
+//! grows about linearly with the number of leaves.
+//!
+//! One solve: link every pair of facing patches, then alternate
+//! * **gathering** — each node collects `Σ f · B(source)` over its links —
+//!   and **push–pull** — gathered radiance is pushed down to the leaves,
+//!   `B_leaf = E + ρ · (sum of gathers on the path from the root)`, and
+//!   area-averaged back up — until the solution stops changing, and
+//! * **refinement** — the oracle is re-evaluated on every link with the
+//!   current radiosities, and split links are replaced by links to the four
+//!   children (one level per pass) —
+//!
+//! until no link is split. Visibility per link is the unoccluded fraction of
+//! a few stratified shadow rays between the two nodes. Every step is a pure
+//! function of the input and the seed, done in node and link order, so the
+//! result does not depend on the number of threads.
+
+mod link;
+mod tree;
+
+pub use link::Link;
+pub use tree::{Hierarchy, Node};
+
+use self::link::{oracle, LinkContext, Split};
+use super::mesh::{Element, Patch, PatchGrid};
+use super::{RadiosityError, RadiosityMesh};
+use crate::accel::Bvh;
+use crate::spectrum::Rgb;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// Settings of a hierarchical solve.
+#[derive(Clone, Copy, Debug)]
+pub struct HierarchicalOptions {
+    /// Refine links whose estimated transported radiance exceeds this
+    /// fraction of the brightest emitted radiance.
+    pub bf_epsilon: f32,
+    /// Nodes of at most this area (scene units²) are not subdivided.
+    pub min_area: f32,
+    /// Shadow rays per link.
+    pub visibility_rays: u32,
+    /// Gathering stops when an iteration changes the reflected power by
+    /// less than this fraction of the emitted power.
+    pub tolerance: f64,
+    /// Cap on refinement passes.
+    pub max_refinements: usize,
+    /// Seed of the visibility rays.
+    pub seed: u64,
+}
+
+impl Default for HierarchicalOptions {
+    fn default() -> Self {
+        HierarchicalOptions {
+            bf_epsilon: 1e-3,
+            min_area: 1e-4,
+            visibility_rays: 4,
+            tolerance: 1e-4,
+            max_refinements: 32,
+            seed: 0,
+        }
+    }
+}
+
+/// What one refinement pass produced.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct RefinementRecord {
+    /// Pass number (0 = the initial linking).
+    pub pass: usize,
+    /// Links after the pass.
+    pub links: usize,
+    /// Leaf elements after the pass.
+    pub leaves: usize,
+    /// Links split in this pass.
+    pub split: usize,
+    /// Gathering iterations of the solve that followed.
+    pub iterations: usize,
+    /// Seconds since the start.
+    pub time: f64,
+}
+
+/// A hierarchical radiosity solution.
+#[derive(Clone, Debug)]
+pub struct HierarchicalSolution {
+    /// The refined element hierarchy.
+    pub hierarchy: Hierarchy,
+    /// The final links.
+    pub links: Vec<Link>,
+    /// Radiance of every node (leaves: the solution; interior: area averages).
+    pub radiance: Vec<Rgb>,
+    /// One record per refinement pass.
+    pub log: Vec<RefinementRecord>,
+}
+
+impl HierarchicalSolution {
+    /// Number of leaf elements.
+    pub fn leaf_count(&self) -> usize {
+        self.hierarchy.nodes.iter().filter(|n| n.is_leaf()).count()
+    }
+
+    /// Approximate memory of nodes, links and radiances, in bytes.
+    pub fn memory_bytes(&self) -> usize {
+        self.hierarchy.nodes.len() * (std::mem::size_of::<Node>() + 2 * std::mem::size_of::<Rgb>())
+            + self.links.len() * std::mem::size_of::<Link>()
+    }
+
+    /// The leaves as a [`RadiosityMesh`] (one patch per input patch, its
+    /// leaves as elements, corners shared within the patch) with their
+    /// radiance, for display and export like a classical solution.
+    pub fn leaf_mesh(&self) -> (RadiosityMesh, Vec<Rgb>) {
+        let h = &self.hierarchy;
+        let mut mesh = RadiosityMesh::default();
+        let mut radiance = Vec::new();
+        let leaves = h.leaves();
+        let mut k = 0;
+        for root in 0..h.roots {
+            let r = &h.nodes[root];
+            let e0 = mesh.elements.len() as u32;
+            let v0 = mesh.vertices.len() as u32;
+            let mut ids: HashMap<[u32; 3], u32> = HashMap::new();
+            while k < leaves.len() && h.nodes[leaves[k] as usize].patch == root as u32 {
+                let n = &h.nodes[leaves[k] as usize];
+                let mut vertex_ids = [0u32; 4];
+                for (c, id) in n.polygon().iter().zip(&mut vertex_ids) {
+                    let key = [c.x.to_bits(), c.y.to_bits(), c.z.to_bits()];
+                    *id = *ids.entry(key).or_insert_with(|| {
+                        mesh.vertices.push(*c);
+                        mesh.vertices.len() as u32 - 1
+                    });
+                }
+                mesh.elements.push(Element {
+                    patch: root as u32,
+                    corners: n.corners,
+                    vertex_ids,
+                    n_corners: n.n_corners,
+                    center: n.center,
+                    normal: n.normal,
+                    area: n.area,
+                });
+                radiance.push(self.radiance[leaves[k] as usize]);
+                k += 1;
+            }
+            mesh.patches.push(Patch {
+                shape: h.shape[root],
+                corners: r.corners,
+                n_corners: r.n_corners,
+                normal: r.normal,
+                area: r.area,
+                reflectance: h.reflectance[root],
+                emission: h.emission[root],
+                elements: e0..mesh.elements.len() as u32,
+                vertices: v0..mesh.vertices.len() as u32,
+                grid: PatchGrid::Adaptive,
+            });
+        }
+        (mesh, radiance)
+    }
+}
+
+/// Solves `patches` (the patches of a [`RadiosityMesh`]; its own element
+/// subdivision is not used) hierarchically. `observer` sees every
+/// refinement pass with the current solution (for progress and snapshots).
+pub fn solve_hierarchical(
+    patches: &RadiosityMesh,
+    opts: &HierarchicalOptions,
+    observer: &mut dyn FnMut(&RefinementRecord, &HierarchicalSolution),
+) -> Result<HierarchicalSolution, RadiosityError> {
+    if !(opts.bf_epsilon > 0.0) || !opts.bf_epsilon.is_finite() {
+        return Err(RadiosityError::Invalid {
+            message: format!("bf-epsilon must be positive, got {}", opts.bf_epsilon),
+        });
+    }
+    if !(opts.min_area >= 0.0) {
+        return Err(RadiosityError::Invalid {
+            message: format!("min-area must not be negative, got {}", opts.min_area),
+        });
+    }
+    let t0 = Instant::now();
+    let hierarchy = Hierarchy::from_patches(patches);
+    if hierarchy.roots == 0 {
+        return Err(RadiosityError::Invalid { message: "the scene has no patches".into() });
+    }
+    // Occluders: the input patches (refinement does not move geometry).
+    let (tris, _) = patches.triangles();
+    let bvh = Bvh::build(&tris);
+    let le_max = hierarchy.emission.iter().map(|e| e.max_component()).fold(0.0f32, f32::max);
+    let scale = if le_max > 0.0 { le_max } else { 1.0 };
+    let epsilon = opts.bf_epsilon * scale;
+    let emitted_power: f64 = (0..hierarchy.roots)
+        .map(|i| hierarchy.nodes[i].area as f64 * hierarchy.emission[i].max_component() as f64)
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
+
+    // Initial linking: every ordered pair of facing patches.
+    let links: Vec<Link> = {
+        let ctx = LinkContext { h: &hierarchy, bvh: &bvh, rays: opts.visibility_rays, seed: opts.seed };
+        (0..hierarchy.roots as u32)
+            .into_par_iter()
+            .flat_map_iter(|r| {
+                let ctx = &ctx;
+                (0..hierarchy.roots as u32).filter_map(move |s| ctx.link(r, s))
+            })
+            .collect()
+    };
+    let n = hierarchy.nodes.len();
+    let mut sol = HierarchicalSolution { hierarchy, links, radiance: vec![Rgb::ZERO; n], log: Vec::new() };
+    let mut pass = 0;
+    let mut split = 0;
+    loop {
+        let iterations = gather_to_convergence(&mut sol, opts.tolerance, emitted_power);
+        let rec = RefinementRecord {
+            pass,
+            links: sol.links.len(),
+            leaves: sol.leaf_count(),
+            split,
+            iterations,
+            time: t0.elapsed().as_secs_f64(),
+        };
+        sol.log.push(rec);
+        observer(&rec, &sol);
+        if pass >= opts.max_refinements {
+            break;
+        }
+        split = refine(&mut sol, &bvh, opts, epsilon);
+        if split == 0 {
+            break;
+        }
+        pass += 1;
+    }
+    Ok(sol)
+}
+
+/// Jacobi gathering with push–pull until the power the last iteration
+/// changed (`Σ A |ΔB|` over leaves) is below `tol` times the emitted power,
+/// the classical solvers' measure; returns the number of iterations.
+fn gather_to_convergence(sol: &mut HierarchicalSolution, tol: f64, emitted_power: f64) -> usize {
+    let n = sol.hierarchy.nodes.len();
+    sol.radiance.resize(n, Rgb::ZERO);
+    // Links are sorted by receiver: gather each receiver's run in parallel.
+    let runs = receiver_runs(&sol.links);
+    let mut gathered = vec![Rgb::ZERO; n];
+    for it in 1..=1000 {
+        let b = &sol.radiance;
+        let links = &sol.links;
+        let sums: Vec<(u32, Rgb)> = runs
+            .par_iter()
+            .map(|r| {
+                let mut acc = Rgb::ZERO;
+                for l in &links[r.clone()] {
+                    acc += b[l.src as usize] * l.f;
+                }
+                (links[r.start].recv, acc)
+            })
+            .collect();
+        gathered.iter_mut().for_each(|g| *g = Rgb::ZERO);
+        for (i, g) in sums {
+            gathered[i as usize] = g;
+        }
+        let h = &sol.hierarchy;
+        let new: Vec<Vec<(u32, Rgb)>> =
+            (0..h.roots as u32).into_par_iter().map(|r| push_pull(h, &gathered, r)).collect();
+        let mut change = 0.0f64;
+        for list in new {
+            for (i, v) in list {
+                let old = sol.radiance[i as usize];
+                let node = &sol.hierarchy.nodes[i as usize];
+                if node.is_leaf() {
+                    change += node.area as f64 * (v.max_component() - old.max_component()).abs() as f64;
+                }
+                sol.radiance[i as usize] = v;
+            }
+        }
+        if change <= tol * emitted_power {
+            return it;
+        }
+    }
+    1000
+}
+
+/// Ranges of `links` with the same receiver.
+fn receiver_runs(links: &[Link]) -> Vec<std::ops::Range<usize>> {
+    let mut runs = Vec::new();
+    let mut start = 0;
+    for k in 1..=links.len() {
+        if k == links.len() || links[k].recv != links[start].recv {
+            if k > start {
+                runs.push(start..k);
+            }
+            start = k;
+        }
+    }
+    runs
+}
+
+/// Push–pull over the tree of `root`: returns every node's new radiance.
+fn push_pull(h: &Hierarchy, gathered: &[Rgb], root: u32) -> Vec<(u32, Rgb)> {
+    let patch = h.nodes[root as usize].patch as usize;
+    let (rho, e) = (h.reflectance[patch], h.emission[patch]);
+    let mut out = Vec::new();
+    push_pull_rec(h, gathered, root, Rgb::ZERO, rho, e, &mut out);
+    out
+}
+
+/// Pushes `down` (gathered by the ancestors) into node `i` and returns its
+/// pulled-up radiance; depth is bounded by the subdivision (area halves
+/// twice per level), so recursion is shallow.
+fn push_pull_rec(
+    h: &Hierarchy,
+    gathered: &[Rgb],
+    i: u32,
+    down: Rgb,
+    rho: Rgb,
+    e: Rgb,
+    out: &mut Vec<(u32, Rgb)>,
+) -> Rgb {
+    let g = down + gathered[i as usize];
+    let b = if h.nodes[i as usize].is_leaf() {
+        e + rho * g
+    } else {
+        let mut acc = Rgb::ZERO;
+        let mut area = 0.0f32;
+        for c in h.children(i) {
+            let a = h.nodes[c as usize].area;
+            acc += push_pull_rec(h, gathered, c, g, rho, e, out) * a;
+            area += a;
+        }
+        if area > 0.0 {
+            acc * (1.0 / area)
+        } else {
+            Rgb::ZERO
+        }
+    };
+    out.push((i, b));
+    b
+}
+
+/// Spread (max − min, largest channel) of the radiance of node `i`'s
+/// children; 0 for a leaf.
+fn spread(h: &Hierarchy, b: &[Rgb], i: u32) -> f32 {
+    let mut lo = f32::INFINITY;
+    let mut hi = f32::NEG_INFINITY;
+    for c in h.children(i) {
+        let v = b[c as usize].max_component();
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if hi >= lo {
+        hi - lo
+    } else {
+        0.0
+    }
+}
+
+/// One refinement pass: evaluates the oracle on every link, subdivides the
+/// chosen nodes (in node order) and replaces split links by links to the
+/// children. Returns the number of split links.
+fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions, epsilon: f32) -> usize {
+    let decisions: Vec<Split> = {
+        let h = &sol.hierarchy;
+        let b = &sol.radiance;
+        sol.links
+            .par_iter()
+            .map(|l| {
+                let (r, s) = (&h.nodes[l.recv as usize], &h.nodes[l.src as usize]);
+                let rho = h.reflectance[r.patch as usize].max_component();
+                let db = spread(h, b, l.src);
+                oracle(r, s, l, rho, b[l.src as usize].max_component(), db, epsilon, opts.min_area)
+            })
+            .collect()
+    };
+    let split = decisions.iter().filter(|d| **d != Split::Keep).count();
+    if split == 0 {
+        return 0;
+    }
+    let mut to_split: Vec<u32> = sol
+        .links
+        .iter()
+        .zip(&decisions)
+        .filter_map(|(l, d)| match d {
+            Split::Keep => None,
+            Split::Receiver => Some(l.recv),
+            Split::Source => Some(l.src),
+        })
+        .collect();
+    to_split.sort_unstable();
+    to_split.dedup();
+    for i in to_split {
+        sol.hierarchy.subdivide(i);
+    }
+    let h = &sol.hierarchy;
+    let ctx = LinkContext { h, bvh, rays: opts.visibility_rays, seed: opts.seed };
+    let mut links: Vec<Link> = sol
+        .links
+        .par_iter()
+        .zip(decisions.par_iter())
+        .flat_map_iter(|(l, d)| {
+            let ctx = &ctx;
+            let l = *l;
+            let children = match d {
+                Split::Keep => 0..0,
+                Split::Receiver => h.children(l.recv),
+                Split::Source => h.children(l.src),
+            };
+            let keep = (*d == Split::Keep).then_some(l);
+            keep.into_iter().chain(children.filter_map(move |c| match d {
+                Split::Receiver => ctx.link(c, l.src),
+                _ => ctx.link(l.recv, c),
+            }))
+        })
+        .collect();
+    links.par_sort_unstable_by_key(|l| ((l.recv as u64) << 32) | l.src as u64);
+    sol.links = links;
+    let n = sol.hierarchy.nodes.len();
+    // New nodes start from their parent's radiance (a good initial guess).
+    let old = sol.radiance.len();
+    sol.radiance.resize(n, Rgb::ZERO);
+    for i in 0..old as u32 {
+        for c in sol.hierarchy.children(i) {
+            if c as usize >= old {
+                sol.radiance[c as usize] = sol.radiance[i as usize];
+            }
+        }
+    }
+    split
+}
