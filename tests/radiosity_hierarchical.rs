@@ -15,17 +15,6 @@ fn hierarchical(scene: &Scene, opts: &HierarchicalOptions) -> HierarchicalSoluti
     solve_hierarchical(&patches, opts, &mut |_, _| {}).unwrap()
 }
 
-/// Area-weighted mean radiance of the leaves of each scene shape.
-fn per_shape(mesh: &RadiosityMesh, b: &[Rgb], shapes: usize) -> Vec<f64> {
-    let mut sum = vec![(0.0f64, 0.0f64); shapes];
-    for (e, v) in mesh.elements.iter().zip(b) {
-        let s = &mut sum[mesh.patches[e.patch as usize].shape as usize];
-        s.0 += e.area as f64 * v.average() as f64;
-        s.1 += e.area as f64;
-    }
-    sum.iter().map(|(a, w)| if *w > 0.0 { a / w } else { 0.0 }).collect()
-}
-
 /// Uniform enclosure: B = E/(1−ρ) on every leaf, after refinement.
 #[test]
 fn uniform_enclosure_is_e_over_one_minus_rho() {
