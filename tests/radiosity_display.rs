@@ -46,6 +46,7 @@ fn quad_scene(facing: bool, emission: Option<AreaEmission>) -> Scene {
         integrator: IntegratorSettings::default(),
         lights: vec![],
         warnings: vec![],
+        textures: Default::default(),
     }
 }
 

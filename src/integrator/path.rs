@@ -9,6 +9,9 @@ use crate::math::Frame;
 use crate::sampler::{SampleStream, CAMERA_DIMENSIONS, DIMENSIONS_PER_BOUNCE};
 use crate::spectrum::Rgb;
 
+/// Most `interface` surfaces one path may pass through.
+pub(crate) const MAX_SKIPS: u32 = 256;
+
 /// Path tracer. `max_depth` counts scattering events as in pbrt: 0 shows
 /// emitters only, 1 is direct lighting, and so on.
 #[derive(Clone, Copy, Debug)]
@@ -37,6 +40,8 @@ impl PathIntegrator {
         // Product of eta² over transmissions: Russian roulette looks at
         // beta·eta_scale so radiance scaling inside glass does not kill paths (pbrt-v4).
         let mut eta_scale = 1.0f32;
+        // Interface surfaces passed through (bounded against precision loops).
+        let mut skips = 0u32;
         loop {
             rays.closest += 1;
             let Some(hit) = world.intersect(&ray, f32::INFINITY) else {
@@ -73,6 +78,17 @@ impl PathIntegrator {
                     add_layer(layers, depth, c);
                 }
             }
+            // An `interface` surface: continue through it without a bounce
+            // (pbrt-v4 `SkipIntersection`); the path state is unchanged.
+            let bsdf = world.bsdf(&hit, wo);
+            if bsdf.is_null() {
+                skips += 1;
+                if skips > MAX_SKIPS {
+                    break;
+                }
+                ray = Ray::new(offset_ray_origin(hit.p, hit.ng, ray.d), ray.d);
+                continue;
+            }
             if depth == self.max_depth {
                 break;
             }
@@ -84,7 +100,7 @@ impl PathIntegrator {
             let frame = Frame::from_normal(ns);
             let wo_local = frame.to_local(wo);
             // The frame faces the viewer; an interface seen from its back swaps sides.
-            let bsdf = if inside { world.bsdf(&hit).flipped() } else { world.bsdf(&hit) };
+            let bsdf = if inside { bsdf.flipped() } else { bsdf };
             stream.set_dimension(CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE);
             // One 4D set for the two 2D decisions, the next for the 1D ones.
             let u_light = stream.next_2d();
@@ -104,7 +120,7 @@ impl PathIntegrator {
                         if !f.is_black() {
                             let (shadow, t_max) = spawn_ray_to(hit.p, ng, ls.p, ls.n);
                             rays.shadow += 1;
-                            if !world.occluded(&shadow, t_max) {
+                            if !world.shadow_blocked(&shadow, t_max) {
                                 let bsdf_pdf = bsdf.pdf(wo_local, wi_local);
                                 let w = if ls.is_delta { 1.0 } else { power_heuristic(ls.pdf, bsdf_pdf) };
                                 let c = beta * f * ls.radiance * (wi_local.z.abs() * w / ls.pdf);

@@ -3,10 +3,11 @@
 use crate::accel::Bvh;
 use crate::geometry::Ray;
 use crate::light::LightSet;
-use crate::material::Bsdf;
+use crate::material::{choose_mix, Bsdf, Material};
 use crate::math::{Vec2, Vec3};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
+use crate::texture::TexCtx;
 
 /// Geometry and lights prepared for ray queries; shared read-only by all threads.
 #[derive(Debug)]
@@ -21,8 +22,12 @@ pub struct World<'a> {
     prim_light: Vec<u32>,
     /// All lights: area triangles, point, spot, distant and environment lights.
     pub lights: LightSet,
-    /// BSDF of each material (no textures yet).
-    bsdfs: Vec<Bsdf>,
+    /// BSDF of each material when it does not depend on the shading point
+    /// (`None`: textured or `mix`, evaluated in [`World::bsdf`]).
+    bsdfs: Vec<Option<Bsdf>>,
+    /// True when some shape has an `interface` material (shadow rays must
+    /// then pass through such surfaces).
+    has_interface: bool,
 }
 
 /// A ray–surface intersection with everything shading needs.
@@ -60,8 +65,9 @@ impl<'a> World<'a> {
         }
         let bvh = Bvh::build(&tris);
         let (lights, prim_light) = LightSet::from_scene(scene);
-        let bsdfs = scene.materials.iter().map(|m| m.material.bsdf()).collect();
-        World { scene, bvh, prims, prim_light, lights, bsdfs }
+        let bsdfs: Vec<Option<Bsdf>> = scene.materials.iter().map(|m| m.material.constant_bsdf()).collect();
+        let has_interface = scene.materials.iter().any(|m| matches!(m.material, Material::Interface));
+        World { scene, bvh, prims, prim_light, lights, bsdfs, has_interface }
     }
 
     /// Closest intersection along `ray` with `t` in `(0, t_max)`.
@@ -115,10 +121,56 @@ impl<'a> World<'a> {
         self.bvh.occluded(ray, t_max)
     }
 
-    /// BSDF at a hit.
+    /// BSDF at a hit seen from direction `wo` (pointing away; a `mix`
+    /// hashes it with the position to choose). [`Bsdf::Null`] for an
+    /// `interface` surface, which the integrators pass through.
     #[inline]
-    pub fn bsdf(&self, hit: &SurfaceHit) -> Bsdf {
-        self.bsdfs[self.scene.shapes[hit.shape as usize].material]
+    pub fn bsdf(&self, hit: &SurfaceHit, wo: Vec3) -> Bsdf {
+        let mut m = self.scene.shapes[hit.shape as usize].material;
+        if let Some(Some(b)) = self.bsdfs.get(m) {
+            return *b;
+        }
+        let ctx = TexCtx { p: hit.p, uv: hit.uv };
+        // Nested mixes: bounded, in case of a (rejected by loaders) cycle.
+        for _ in 0..64 {
+            if let Some(Some(b)) = self.bsdfs.get(m) {
+                return *b;
+            }
+            let Some(named) = self.scene.materials.get(m) else { break };
+            match named.material {
+                Material::Mix { materials, amount } => {
+                    let amount = self.scene.textures.eval(amount, &ctx);
+                    m = materials[choose_mix(amount, hit.p, wo, materials)] as usize;
+                }
+                ref other => return other.bsdf_at(&self.scene.textures, &ctx),
+            }
+        }
+        Bsdf::Diffuse { reflectance: Rgb::ZERO }
+    }
+
+    /// Like [`World::occluded`], but surfaces with an `interface` material
+    /// do not block (pbrt-v4 skips them for shadow rays too).
+    #[inline]
+    pub fn shadow_blocked(&self, ray: &Ray, t_max: f32) -> bool {
+        if !self.has_interface {
+            return self.occluded(ray, t_max);
+        }
+        let mut ray = *ray;
+        let mut t_max = t_max;
+        for _ in 0..256 {
+            let Some(hit) = self.intersect(&ray, t_max) else { return false };
+            if !matches!(self.bsdf(&hit, -ray.d), Bsdf::Null) {
+                return true;
+            }
+            let o = crate::geometry::intersect::offset_ray_origin(hit.p, hit.ng, ray.d);
+            let travelled = (o - ray.o).dot(ray.d) / ray.d.length_squared();
+            t_max -= travelled;
+            if !(t_max > 0.0) {
+                return false;
+            }
+            ray = Ray::new(o, ray.d);
+        }
+        true
     }
 
     /// Radiance emitted at `hit` toward direction `w` (pointing away).

@@ -28,6 +28,11 @@ pub enum Bsdf {
     ThinDielectric(super::ThinDielectric),
     /// Lambertian reflection + transmission.
     DiffuseTransmission(super::DiffuseTransmission),
+    /// Dielectric coating over a diffuse base (stochastic layered model).
+    CoatedDiffuse(super::CoatedDiffuse),
+    /// No surface (pbrt `interface`): integrators continue the ray through
+    /// it without counting a bounce. Black, never sampled.
+    Null,
 }
 
 /// A sampled incident direction.
@@ -113,6 +118,12 @@ impl std::ops::BitOr for BsdfFlags {
 }
 
 impl Bsdf {
+    /// True for [`Bsdf::Null`] (an `interface` surface to pass through).
+    #[inline]
+    pub fn is_null(&self) -> bool {
+        matches!(self, Bsdf::Null)
+    }
+
     /// True when the BSDF has only Dirac lobes (no point in light sampling).
     #[inline]
     pub fn is_specular(&self) -> bool {
@@ -141,6 +152,8 @@ impl Bsdf {
             Bsdf::Dielectric(d) => d.flags(),
             Bsdf::ThinDielectric(d) => d.flags(),
             Bsdf::DiffuseTransmission(d) => d.flags(),
+            Bsdf::CoatedDiffuse(c) => c.flags(),
+            Bsdf::Null => BsdfFlags::UNSET,
         }
     }
 
@@ -160,6 +173,8 @@ impl Bsdf {
             Bsdf::Dielectric(d) => d.eval(wo, wi),
             Bsdf::ThinDielectric(d) => d.eval(wo, wi),
             Bsdf::DiffuseTransmission(d) => d.eval(wo, wi),
+            Bsdf::CoatedDiffuse(c) => c.eval(wo, wi),
+            Bsdf::Null => Rgb::ZERO,
         }
     }
 
@@ -179,6 +194,8 @@ impl Bsdf {
             Bsdf::Dielectric(d) => d.pdf(wo, wi),
             Bsdf::ThinDielectric(d) => d.pdf(wo, wi),
             Bsdf::DiffuseTransmission(d) => d.pdf(wo, wi),
+            Bsdf::CoatedDiffuse(c) => c.pdf(wo, wi),
+            Bsdf::Null => 0.0,
         }
     }
 
@@ -191,6 +208,8 @@ impl Bsdf {
             Bsdf::Dielectric(d) => return d.sample(wo, uc, u),
             Bsdf::ThinDielectric(d) => return d.sample(wo, uc, u),
             Bsdf::DiffuseTransmission(d) => return d.sample(wo, uc, u),
+            Bsdf::CoatedDiffuse(c) => return c.sample(wo, uc, u),
+            Bsdf::Null => return None,
             _ => {}
         }
         if wo.z <= 0.0 {

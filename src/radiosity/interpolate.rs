@@ -341,6 +341,7 @@ mod tests {
             integrator: IntegratorSettings::default(),
             lights: vec![],
             warnings: vec![],
+            textures: Default::default(),
         };
         RadiosityMesh::build(&scene, crate::radiosity::Subdivision::MaxArea(max_area)).unwrap()
     }

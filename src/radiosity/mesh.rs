@@ -142,7 +142,7 @@ impl RadiosityMesh {
                     material.type_name()
                 ));
             }
-            let rho = material.albedo();
+            let rho = scene.material_albedo(shape.material);
             let emission = shape.emission.map(|e| e.radiance).unwrap_or(Rgb::ZERO);
             let two_sided = shape.emission.map(|e| e.two_sided).unwrap_or(false) && !emission.is_black();
             let mut degenerate = 0usize;

@@ -4,6 +4,7 @@ use crate::geometry::TriangleMesh;
 use crate::material::Material;
 use crate::math::{Mat4, Vec2};
 use crate::spectrum::Rgb;
+use crate::texture::Textures;
 
 pub use crate::light::{EnvMapping, EnvironmentMap, LightDesc};
 
@@ -27,6 +28,8 @@ pub struct Scene {
     pub lights: Vec<LightDesc>,
     /// Warnings produced while loading (`file:line:col: message`).
     pub warnings: Vec<String>,
+    /// Textures referenced by materials.
+    pub textures: Textures,
 }
 
 /// A material with the name it was declared under (for reports).
@@ -192,11 +195,29 @@ impl Default for Scene {
             integrator: IntegratorSettings::default(),
             lights: Vec::new(),
             warnings: Vec::new(),
+            textures: Textures::default(),
         }
     }
 }
 
 impl Scene {
+    /// Diffuse approximation of material `index` (radiosity): textures at
+    /// their mean, a `mix` as the `amount`-weighted blend of its materials
+    /// (nested mixes deeper than 16 count as black).
+    pub fn material_albedo(&self, index: usize) -> Rgb {
+        fn go(scene: &Scene, index: usize, depth: u32) -> Rgb {
+            let Some(m) = scene.materials.get(index) else { return Rgb::ZERO };
+            match m.material {
+                Material::Mix { materials: [a, b], amount } if depth < 16 => {
+                    let t = scene.textures.average(amount).clamp(0.0, 1.0);
+                    go(scene, a as usize, depth + 1) * (1.0 - t) + go(scene, b as usize, depth + 1) * t
+                }
+                ref m => m.albedo_with(&scene.textures),
+            }
+        }
+        go(self, index, 0)
+    }
+
     /// Total number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.shapes.iter().map(|s| s.mesh.len()).sum()

@@ -68,6 +68,7 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
         integrator: IntegratorSettings { kind: IntegratorKind::Path, max_depth },
         lights: vec![],
         warnings: vec![],
+        textures: Default::default(),
     }
 }
 

@@ -7,6 +7,7 @@ use std::rc::Rc;
 use glam::DMat4;
 
 use super::params::{Param, ParamList};
+use super::textures::TextureState;
 use super::{lights, materials, shapes, Loc, Result};
 use crate::material::Material;
 use crate::scene::{
@@ -48,6 +49,7 @@ pub(super) struct GraphicsState {
     shape_attrs: Vec<Rc<Param>>,
     light_attrs: Vec<Rc<Param>>,
     material_attrs: Vec<Rc<Param>>,
+    texture_attrs: Vec<Rc<Param>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +70,12 @@ struct MaterialSlot {
     material: Material,
     name: Option<String>,
     scene_index: Option<usize>,
+    /// For `mix`: the names of its two materials, resolved when finishing.
+    mix: Option<[String; 2]>,
+    /// Where it was declared.
+    loc: Loc,
+    /// Being added to the scene (cycle detection for `mix`).
+    visiting: bool,
 }
 
 /// What `Import` restores when the imported file ends.
@@ -96,6 +104,7 @@ pub(crate) struct Builder {
     lights: Vec<crate::light::LightDesc>,
     in_object: bool,
     warned_transform_begin: bool,
+    textures: TextureState,
     /// End of the top-level file, for errors found when finishing.
     pub(super) eof: Option<Loc>,
 }
@@ -108,6 +117,9 @@ impl Builder {
             material: materials::default_material(),
             name: None,
             scene_index: None,
+            mix: None,
+            loc: Loc { file: file.clone(), line: 1, col: 1 },
+            visiting: false,
         };
         Builder {
             file,
@@ -122,6 +134,7 @@ impl Builder {
                 shape_attrs: Vec::new(),
                 light_attrs: Vec::new(),
                 material_attrs: Vec::new(),
+                texture_attrs: Vec::new(),
             },
             pushed: Vec::new(),
             push_floor: 0,
@@ -136,6 +149,7 @@ impl Builder {
             lights: Vec::new(),
             in_object: false,
             warned_transform_begin: false,
+            textures: TextureState::default(),
             eof: None,
         }
     }
@@ -277,7 +291,7 @@ impl Builder {
             "light" => self.gs.light_attrs.extend(params),
             "material" => self.gs.material_attrs.extend(params),
             "medium" => self.warn(&loc, "Attribute \"medium\" is ignored: participating media are not supported yet"),
-            "texture" => self.warn(&loc, "Attribute \"texture\" is ignored: textures are not supported yet"),
+            "texture" => self.gs.texture_attrs.extend(params),
             _ => {
                 return Err(loc.error(format!(
                     "unknown Attribute target {target:?}; expected \"shape\", \"light\", \"material\", \"medium\" or \"texture\""
@@ -377,13 +391,35 @@ impl Builder {
 
     // ---- materials and lights ---------------------------------------------
 
+    /// `Texture name type class params`.
+    pub fn texture(&mut self, name: &str, ty: &str, class: &str, own: Vec<Rc<Param>>, loc: Loc) -> Result<()> {
+        self.require_world("Texture", &loc)?;
+        let params = ParamList::new(own, &self.gs.texture_attrs);
+        let ctm = self.gs.ctm[0];
+        self.textures.define(name, ty, class, &params, &ctm, &loc, &mut self.warnings)?;
+        params.report_unused(&mut self.warnings);
+        Ok(())
+    }
+
+    /// Converts material parameters into a slot (a `mix` keeps its names).
+    fn make_slot(&mut self, ty: &str, params: &ParamList, name: Option<String>, loc: Loc) -> Result<MaterialSlot> {
+        let (type_name, material, mix) = if ty == "mix" {
+            let (names, amount) = materials::mix_params(params, &loc, &self.textures)?;
+            ("mix", Material::Mix { materials: [u32::MAX; 2], amount }, Some(names))
+        } else {
+            let (t, m) = materials::make_material(ty, params, &loc, &self.textures, &mut self.warnings)?;
+            (t, m, None)
+        };
+        params.report_unused(&mut self.warnings);
+        Ok(MaterialSlot { type_name, material, name, scene_index: None, mix, loc, visiting: false })
+    }
+
     /// `Material type params`.
     pub fn material(&mut self, ty: &str, own: Vec<Rc<Param>>, loc: Loc) -> Result<()> {
         self.require_world("Material", &loc)?;
         let params = ParamList::new(own, &self.gs.material_attrs);
-        let (type_name, material) = materials::make_material(ty, &params, &loc, &mut self.warnings)?;
-        params.report_unused(&mut self.warnings);
-        self.slots.push(MaterialSlot { type_name, material, name: None, scene_index: None });
+        let slot = self.make_slot(ty, &params, None, loc)?;
+        self.slots.push(slot);
         self.gs.material = MatRef::Slot(self.slots.len() - 1);
         Ok(())
     }
@@ -398,11 +434,47 @@ impl Builder {
         if self.named.contains_key(name) {
             return Err(loc.error(format!("named material {name:?} redefined")));
         }
-        let (type_name, material) = materials::make_material(&ty, &params, &loc, &mut self.warnings)?;
-        params.report_unused(&mut self.warnings);
-        self.slots.push(MaterialSlot { type_name, material, name: Some(name.to_string()), scene_index: None });
+        let slot = self.make_slot(&ty, &params, Some(name.to_string()), loc)?;
+        self.slots.push(slot);
         self.named.insert(name.to_string(), self.slots.len() - 1);
         Ok(())
+    }
+
+    /// Adds slot `i` (and, for a mix, its materials) to the scene's
+    /// material list on first use; returns its scene index.
+    fn use_slot(&mut self, i: usize, materials: &mut Vec<NamedMaterial>) -> Result<usize> {
+        let Some(slot) = self.slots.get_mut(i) else {
+            return Err(SceneError::Invalid { message: "internal error: material slot out of range".into() });
+        };
+        if let Some(index) = slot.scene_index {
+            return Ok(index);
+        }
+        if slot.visiting {
+            return Err(slot.loc.error("mix material refers to itself (directly or through other mixes)"));
+        }
+        let index = materials.len();
+        let name = slot.name.clone().unwrap_or_else(|| format!("{}#{index}", slot.type_name));
+        materials.push(NamedMaterial { name, material: slot.material });
+        let Some(names) = slot.mix.clone() else {
+            slot.scene_index = Some(index);
+            return Ok(index);
+        };
+        slot.visiting = true;
+        let loc = slot.loc.clone();
+        let mut parts = [0u32; 2];
+        for (k, n) in names.iter().enumerate() {
+            let Some(&j) = self.named.get(n) else {
+                return Err(loc.error(format!("unknown named material {n:?} in mix")));
+            };
+            parts[k] = self.use_slot(j, materials)? as u32;
+        }
+        if let Material::Mix { materials: m, .. } = &mut materials[index].material {
+            *m = parts;
+        }
+        let slot = &mut self.slots[i];
+        slot.visiting = false;
+        slot.scene_index = Some(index);
+        Ok(index)
     }
 
     /// `NamedMaterial name`.
@@ -477,19 +549,7 @@ impl Builder {
                     None => return Err(loc.error(format!("unknown named material {name:?}"))),
                 },
             };
-            let Some(slot) = self.slots.get_mut(slot_index) else {
-                return Err(SceneError::Invalid { message: "internal error: material slot out of range".into() });
-            };
-            shape.material = match slot.scene_index {
-                Some(i) => i,
-                None => {
-                    let i = materials.len();
-                    let name = slot.name.clone().unwrap_or_else(|| format!("{}#{i}", slot.type_name));
-                    materials.push(NamedMaterial { name, material: slot.material });
-                    slot.scene_index = Some(i);
-                    i
-                }
-            };
+            shape.material = self.use_slot(slot_index, &mut materials)?;
             shapes.push(shape);
         }
         if shapes.is_empty() && self.lights.is_empty() {
@@ -507,6 +567,7 @@ impl Builder {
             integrator: self.integrator,
             lights: self.lights,
             warnings: self.warnings,
+            textures: std::mem::take(&mut self.textures.store),
         })
     }
 }

@@ -1,10 +1,15 @@
 //! `Material`/`MakeNamedMaterial` and `AreaLightSource` parameters.
 
 use super::params::{PType, Param, ParamList};
+use super::textures::TextureState;
 use super::{Loc, Result};
-use crate::material::{Dielectric, DiffuseTransmission, Material, RoughConductor, ThinDielectric};
+use crate::material::{
+    CoatedDiffuseParams, ConductorSpec, Dielectric, DiffuseTransmission, Material, RoughConductor, Roughness,
+    TexturedMaterial, ThinDielectric,
+};
 use crate::scene::AreaEmission;
 use crate::spectrum::Rgb;
+use crate::texture::{FloatParam, SpectrumParam};
 
 /// pbrt's default conductor (copper, `metal-Cu-eta`), as RGB.
 const COPPER_ETA: [f64; 3] = [0.2004, 0.9240, 1.1022];
@@ -33,7 +38,7 @@ fn spectrum<'a>(p: &'a ParamList, name: &str) -> Result<Option<(Spec, &'a Param)
             [r, g, b] => Spec::Rgb([r, g, b]),
             _ => return Err(q.loc.error(format!("rgb parameter {name:?} needs 3 values"))),
         },
-        PType::Texture => return Err(q.loc.error("textures are not supported yet")),
+        PType::Texture => return Err(q.loc.error(format!("parameter {name:?} cannot be a texture here"))),
         PType::Spectrum => match q.strs() {
             [s] => Spec::Named(s.clone()),
             _ => return Err(q.loc.error(format!("spectrum parameter {name:?} is not supported yet (use rgb)"))),
@@ -63,28 +68,27 @@ fn rgb_param(p: &ParamList, name: &str, albedo: bool) -> Result<Option<([f64; 3]
     }
 }
 
-/// A float-texture parameter as far as we support it (a constant `float`).
-fn float_tex(p: &ParamList, name: &str, default: f64) -> Result<f64> {
-    match p.find(name, &[PType::Float, PType::Texture])? {
-        None => Ok(default),
-        Some(q) if q.ty == PType::Texture => Err(q.loc.error("textures are not supported yet")),
-        Some(q) => match *q.nums() {
-            [v] => Ok(v),
-            _ => Err(q.loc.error(format!("float parameter {name:?} needs exactly 1 value, got {}", q.nums().len()))),
-        },
+/// A reflectance-like spectrum parameter (`rgb` in `[0,1]` or a texture).
+fn albedo_param(p: &ParamList, name: &str, default: Rgb, tex: &TextureState) -> Result<SpectrumParam> {
+    if let Some(q) = p.find(name, &[PType::Rgb, PType::Spectrum, PType::Blackbody, PType::Texture])? {
+        if q.ty == PType::Texture {
+            return tex.lookup_spectrum(q);
+        }
     }
+    Ok(SpectrumParam::Const(rgb_param(p, name, true)?.map_or(default, |(c, _)| to_rgb(c))))
 }
 
 fn to_rgb(c: [f64; 3]) -> Rgb {
     Rgb::new(c[0] as f32, c[1] as f32, c[2] as f32)
 }
 
-/// Converts a pbrt material. Returns its type name (for naming anonymous
-/// materials) and the material.
+/// Converts a pbrt material (all but `mix`, which the builder resolves).
+/// Returns its type name (for naming anonymous materials) and the material.
 pub(super) fn make_material(
     ty: &str,
     p: &ParamList,
     loc: &Loc,
+    tex: &TextureState,
     warnings: &mut Vec<String>,
 ) -> Result<(&'static str, Material)> {
     let name = match ty {
@@ -93,8 +97,13 @@ pub(super) fn make_material(
         "dielectric" => "dielectric",
         "thindielectric" => "thindielectric",
         "diffusetransmission" => "diffusetransmission",
-        "coateddiffuse" | "coatedconductor" | "mix" | "measured" | "subsurface" | "hair" | "interface" | "none"
-        | "" => {
+        "coateddiffuse" => "coateddiffuse",
+        // pbrt-v4: no material at all, only a boundary.
+        "interface" | "none" | "" => {
+            p.ignore(&["type"]);
+            return Ok(("interface", Material::Interface));
+        }
+        "coatedconductor" | "mix" | "measured" | "subsurface" | "hair" => {
             return Err(loc.error(format!("material {ty:?} is not supported yet")));
         }
         _ => return Err(loc.error(format!("unknown material {ty:?}"))),
@@ -107,35 +116,107 @@ pub(super) fn make_material(
         warnings.push(l.warning("\"normalmap\" is not supported; ignored"));
     }
     let material = match name {
-        "diffuse" => {
-            let r = rgb_param(p, "reflectance", true)?.map_or(Rgb::splat(0.5), |(c, _)| to_rgb(c));
-            Material::Diffuse { reflectance: r }
-        }
-        "conductor" => conductor(p, loc)?,
+        "diffuse" => match albedo_param(p, "reflectance", Rgb::splat(0.5), tex)? {
+            SpectrumParam::Const(r) => Material::Diffuse { reflectance: r },
+            r => Material::Textured(TexturedMaterial::Diffuse { reflectance: r }),
+        },
+        "conductor" => conductor(p, loc, tex)?,
         "dielectric" => {
-            let (ax, ay) = alphas(p)?;
-            Material::Dielectric(Dielectric::new(eta_param(p, loc)?, ax, ay))
+            let eta = eta_param(p, loc)?;
+            let roughness = roughness(p, tex)?;
+            match roughness.constant() {
+                Some((ax, ay)) => Material::Dielectric(Dielectric::new(eta, ax, ay)),
+                None => Material::Textured(TexturedMaterial::Dielectric { eta, roughness }),
+            }
         }
         "thindielectric" => Material::ThinDielectric(ThinDielectric::new(eta_param(p, loc)?)),
+        "coateddiffuse" => coated_diffuse(p, loc, tex)?,
         _ => {
-            let r = rgb_param(p, "reflectance", true)?.map_or(Rgb::splat(0.25), |(c, _)| to_rgb(c));
-            let t = rgb_param(p, "transmittance", true)?.map_or(Rgb::splat(0.25), |(c, _)| to_rgb(c));
+            let r = albedo_param(p, "reflectance", Rgb::splat(0.25), tex)?;
+            let t = albedo_param(p, "transmittance", Rgb::splat(0.25), tex)?;
             let scale = p.float_opt("scale")?.map_or(1.0, |(v, _)| v) as f32;
-            Material::DiffuseTransmission(DiffuseTransmission::new(r * scale, t * scale))
+            match (r, t) {
+                (SpectrumParam::Const(r), SpectrumParam::Const(t)) => {
+                    Material::DiffuseTransmission(DiffuseTransmission::new(r * scale, t * scale))
+                }
+                (reflectance, transmittance) => {
+                    Material::Textured(TexturedMaterial::DiffuseTransmission { reflectance, transmittance, scale })
+                }
+            }
         }
     };
     Ok((name, material))
 }
 
-/// Trowbridge–Reitz alphas from pbrt's `roughness` / `uroughness` /
-/// `vroughness` / `remaproughness` (alpha = sqrt(roughness) when remapping).
-fn alphas(p: &ParamList) -> Result<(f32, f32)> {
-    let roughness = float_tex(p, "roughness", 0.0)?;
-    let u = float_tex(p, "uroughness", roughness)?;
-    let v = float_tex(p, "vroughness", roughness)?;
-    let remap = p.bool("remaproughness", true)?;
-    let alpha = |r: f64| if remap { r.max(0.0).sqrt() } else { r.max(0.0) } as f32;
-    Ok((alpha(u), alpha(v)))
+/// `mix`: the names of its two materials and its `amount`.
+pub(super) fn mix_params(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<([String; 2], FloatParam)> {
+    p.ignore(&["type"]);
+    let Some(q) = p.find("materials", &[PType::String])? else {
+        return Err(loc.error("material \"mix\" needs a \"string materials\" parameter with two material names"));
+    };
+    let [a, b] = q.strs() else {
+        return Err(q.loc.error(format!("\"materials\" needs exactly 2 material names, got {}", q.strs().len())));
+    };
+    let amount = tex.float(p, "amount", 0.5)?;
+    Ok(([a.clone(), b.clone()], amount))
+}
+
+/// pbrt's `coateddiffuse` parameters.
+fn coated_diffuse(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
+    let reflectance = albedo_param(p, "reflectance", Rgb::splat(0.5), tex)?;
+    let albedo = albedo_param(p, "albedo", Rgb::ZERO, tex)?;
+    let roughness = roughness(p, tex)?;
+    let thickness = tex.float(p, "thickness", 0.01)?;
+    if let Some(t) = thickness.constant() {
+        if !(t > 0.0) {
+            let at = p.float_opt("thickness")?.map(|(_, l)| l).unwrap_or_else(|| loc.clone());
+            return Err(at.error(format!("\"thickness\" must be positive, got {t}")));
+        }
+    }
+    let g = tex.float(p, "g", 0.0)?;
+    if let Some(g) = g.constant() {
+        if !(g.abs() < 1.0) {
+            let at = p.float_opt("g")?.map(|(_, l)| l).unwrap_or_else(|| loc.clone());
+            return Err(at.error(format!("\"g\" must be in (-1, 1), got {g}")));
+        }
+    }
+    let eta = eta_param(p, loc)?;
+    let count = |name: &str, default: i32, min: i32| -> Result<u32> {
+        match p.int_opt(name)? {
+            None => Ok(default as u32),
+            Some((v, l)) if v < min || v > 10_000 => {
+                Err(l.error(format!("{name:?} must be between {min} and 10000, got {v}")))
+            }
+            Some((v, _)) => Ok(v as u32),
+        }
+    };
+    let max_depth = count("maxdepth", 10, 0)?;
+    let n_samples = count("nsamples", 1, 1)?;
+    Ok(Material::CoatedDiffuse(CoatedDiffuseParams {
+        reflectance,
+        albedo,
+        roughness,
+        thickness,
+        g,
+        eta,
+        max_depth,
+        n_samples,
+    }))
+}
+
+/// pbrt's `roughness` / `uroughness` / `vroughness` (float or texture) and
+/// `remaproughness` (alpha = sqrt(roughness) when remapping).
+fn roughness(p: &ParamList, tex: &TextureState) -> Result<Roughness> {
+    let r = tex.float(p, "roughness", 0.0)?;
+    let one = |name: &str| -> Result<FloatParam> {
+        if p.find(name, &[PType::Float, PType::Texture])?.is_some() {
+            tex.float(p, name, 0.0)
+        } else {
+            Ok(r)
+        }
+    };
+    let (u, v) = (one("uroughness")?, one("vroughness")?);
+    Ok(Roughness { u, v, remap: p.bool("remaproughness", true)? })
 }
 
 /// Index of refraction: `float eta` (default 1.5) or one of pbrt's named
@@ -147,7 +228,7 @@ fn eta_param(p: &ParamList, loc: &Loc) -> Result<f32> {
                 [v] => v,
                 _ => return Err(q.loc.error("float parameter \"eta\" needs exactly 1 value")),
             },
-            PType::Texture => return Err(q.loc.error("textures are not supported yet")),
+            PType::Texture => return Err(q.loc.error("a textured \"eta\" is not supported yet (use a float)")),
             _ => match q.strs() {
                 [s] => match s.as_str() {
                     "glass-BK7" => 1.5168,
@@ -195,9 +276,12 @@ fn named_metal(name: &str) -> Option<[f64; 3]> {
 
 /// pbrt's `conductor`: complex Fresnel (`eta`, `k` as rgb or named metal
 /// spectra; or `reflectance`), Trowbridge–Reitz roughness.
-fn conductor(p: &ParamList, loc: &Loc) -> Result<Material> {
-    let (ax, ay) = alphas(p)?;
-    let reflectance = rgb_param(p, "reflectance", true)?;
+fn conductor(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
+    let roughness = roughness(p, tex)?;
+    let reflectance = match p.find("reflectance", &[PType::Rgb, PType::Spectrum, PType::Blackbody, PType::Texture])? {
+        None => None,
+        Some(q) => Some((albedo_param(p, "reflectance", Rgb::ONE, tex)?, q.loc.clone())),
+    };
     let named_or_rgb = |name: &str| -> Result<Option<[f64; 3]>> {
         match spectrum(p, name)? {
             None => Ok(None),
@@ -215,13 +299,20 @@ fn conductor(p: &ParamList, loc: &Loc) -> Result<Material> {
     };
     let eta = named_or_rgb("eta")?;
     let k = named_or_rgb("k")?;
-    Ok(Material::Conductor(match reflectance {
+    let spec = match reflectance {
         Some(_) if eta.is_some() || k.is_some() => {
             return Err(loc.error("material \"conductor\" cannot have both \"reflectance\" and \"eta\"/\"k\""));
         }
-        Some((r, _)) => RoughConductor::from_reflectance(to_rgb(r), ax, ay),
-        None => RoughConductor::new(to_rgb(eta.unwrap_or(COPPER_ETA)), to_rgb(k.unwrap_or(COPPER_K)), ax, ay),
-    }))
+        Some((r, _)) => ConductorSpec::Reflectance(r),
+        None => ConductorSpec::EtaK { eta: to_rgb(eta.unwrap_or(COPPER_ETA)), k: to_rgb(k.unwrap_or(COPPER_K)) },
+    };
+    Ok(match (spec, roughness.constant()) {
+        (ConductorSpec::EtaK { eta, k }, Some((ax, ay))) => Material::Conductor(RoughConductor::new(eta, k, ax, ay)),
+        (ConductorSpec::Reflectance(SpectrumParam::Const(r)), Some((ax, ay))) => {
+            Material::Conductor(RoughConductor::from_reflectance(r, ax, ay))
+        }
+        (spec, _) => Material::Textured(TexturedMaterial::Conductor { spec, roughness }),
+    })
 }
 
 /// Converts `AreaLightSource "diffuse"`; `None` when it emits nothing.

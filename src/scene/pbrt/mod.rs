@@ -14,6 +14,7 @@ mod options;
 mod params;
 mod parser;
 mod shapes;
+mod textures;
 mod transform;
 
 #[cfg(test)]

@@ -240,7 +240,13 @@ impl Parser<'_> {
                 };
                 b.medium_interface(&inside, &outside, loc)
             }
-            "Texture" => Err(loc.error("textures are not supported yet")),
+            "Texture" => {
+                let (tex_name, _) = string_arg(lex, name)?;
+                let (ty, _) = string_arg(lex, name)?;
+                let (class, _) = string_arg(lex, name)?;
+                let params = parse_params(lex)?;
+                b.texture(&tex_name, &ty, &class, params, loc)
+            }
             "ObjectBegin" => {
                 let (n, _) = string_arg(lex, name)?;
                 b.object_begin(&n, loc)

@@ -199,11 +199,11 @@ fn conductors_dielectrics_and_transmitters() {
 
 #[test]
 fn material_errors() {
-    let w = "Material \"coateddiffuse\"\n";
-    assert_eq!(err(&scene("", w)), "t.pbrt:3:1: material \"coateddiffuse\" is not supported yet");
+    let w = "Material \"coatedconductor\"\n";
+    assert_eq!(err(&scene("", w)), "t.pbrt:3:1: material \"coatedconductor\" is not supported yet");
     assert_eq!(err(&scene("", "Material \"plastic\"\n")), "t.pbrt:3:1: unknown material \"plastic\"");
     let w = "Material \"diffuse\" \"texture reflectance\" \"checks\"\n";
-    assert_eq!(err(&scene("", w)), "t.pbrt:3:20: textures are not supported yet");
+    assert_eq!(err(&scene("", w)), "t.pbrt:3:20: unknown spectrum texture \"checks\" for parameter \"reflectance\"");
     let w = "Material \"diffuse\" \"spectrum reflectance\" [400 0.5 700 0.5]\n";
     assert_eq!(err(&scene("", w)), "t.pbrt:3:20: spectrum parameter \"reflectance\" is not supported yet (use rgb)");
     let w = "Material \"diffuse\" \"rgb reflectance\" [1.5 0 0]\n";
@@ -219,8 +219,8 @@ fn material_errors() {
         "MakeNamedMaterial \"a\" \"string type\" \"diffuse\"\nMakeNamedMaterial \"a\" \"string type\" \"diffuse\"\n";
     assert_eq!(err(&scene("", w)), "t.pbrt:4:1: named material \"a\" redefined");
     assert_eq!(
-        err(&scene("", "Texture \"t\" \"spectrum\" \"checkerboard\"\n")),
-        "t.pbrt:3:1: textures are not supported yet"
+        err(&scene("", "Texture \"t\" \"color\" \"checkerboard\"\n")),
+        "t.pbrt:3:1: texture type \"color\" unknown; expected \"float\" or \"spectrum\""
     );
 }
 
