@@ -3,7 +3,7 @@
 //! Mitsuba's BSDF tests), white furnaces, reciprocity and Fresnel values.
 
 use eclat::material::fresnel::{fr_complex, fr_complex_rgb, fr_dielectric, fr_dielectric_polarized};
-use eclat::material::{BsdfSample, Dielectric, DiffuseTransmission, RoughConductor, ThinDielectric};
+use eclat::material::{BsdfSample, CoatedDiffuse, Dielectric, DiffuseTransmission, RoughConductor, ThinDielectric};
 use eclat::math::{Vec2, Vec3};
 use eclat::spectrum::Rgb;
 use std::f64::consts::PI;
@@ -420,5 +420,217 @@ fn fresnel_values() {
         }
         // Reflectance rises to 1 at grazing incidence.
         assert!(fr_complex_rgb(1e-4, eta, k).max_component() > 0.99);
+    }
+}
+
+// ---- coateddiffuse (pbrt-v4 LayeredBxDF) ------------------------------------
+//
+// pbrt's layered `pdf` is an approximation (a stochastic estimate of the
+// single-internal-bounce density mixed with a uniform sphere), not the
+// density `sample` draws from, so a chi-square test of sample counts against
+// it would rightly fail. What must hold exactly is that `sample`'s weights
+// are unbiased for `f cos / p`: binned by direction, their mean equals
+// `∫_bin eval cos dω`. That is tested below with a chi-square statistic whose
+// per-bin variances are estimated from both sides.
+
+fn coated(alpha: f32, albedo: f32, max_depth: u32, n_samples: u32) -> CoatedDiffuse {
+    CoatedDiffuse {
+        coat: Dielectric::new(1.5, alpha, alpha),
+        reflectance: Rgb::new(0.3, 0.6, 0.9),
+        thickness: 0.1,
+        albedo: Rgb::splat(albedo),
+        g: 0.3,
+        max_depth,
+        n_samples,
+    }
+}
+
+const HT: usize = 6;
+const HP: usize = 6;
+
+fn hemi_bin(w: Vec3) -> Option<usize> {
+    if w.z <= 0.0 {
+        return None;
+    }
+    let theta = (w.z as f64).clamp(-1.0, 1.0).acos();
+    let mut phi = (w.y as f64).atan2(w.x as f64);
+    if phi < 0.0 {
+        phi += 2.0 * PI;
+    }
+    let t = ((theta / (PI / 2.0) * HT as f64) as usize).min(HT - 1);
+    let p = ((phi / (2.0 * PI) * HP as f64) as usize).min(HP - 1);
+    Some(t * HP + p)
+}
+
+/// Weighted histogram of `sample` (non-Dirac samples) against quadrature of
+/// `eval cos`; returns (statistic, dof, Σ sampled, Σ quadrature).
+fn coated_weight_test(name: &str, b: CoatedDiffuse, wo: Vec3, seed: u64) {
+    let n = 200_000usize;
+    let (mut s, mut s2) = (vec![0.0f64; HT * HP], vec![0.0f64; HT * HP]);
+    let (mut spec, mut spec2) = (0.0f64, 0.0f64);
+    let mut rng = Rng(seed);
+    for _ in 0..n {
+        let (uc, u) = (rng.f32(), rng.vec2());
+        let Some(bs) = b.sample(wo, uc, u) else { continue };
+        assert!(bs.weight.is_finite() && bs.pdf > 0.0 && !bs.transmission, "{name}: {bs:?}");
+        let w = bs.weight.g as f64;
+        if bs.specular {
+            spec += w;
+            spec2 += w * w;
+        } else if let Some(k) = hemi_bin(bs.wi) {
+            s[k] += w;
+            s2[k] += w * w;
+        }
+    }
+    let (sub_t, sub_p) = (12usize, 12usize);
+    let (dt, dp) = (PI / 2.0 / HT as f64, 2.0 * PI / HP as f64);
+    let (mut chsq, mut tot_s, mut tot_q) = (0.0, 0.0, 0.0);
+    for t in 0..HT {
+        for p in 0..HP {
+            let k = t * HP + p;
+            let mut vals = Vec::with_capacity(sub_t * sub_p);
+            for i in 0..sub_t {
+                let theta = (t as f64 + (i as f64 + 0.5) / sub_t as f64) * dt;
+                for j in 0..sub_p {
+                    let phi = (p as f64 + (j as f64 + 0.5) / sub_p as f64) * dp;
+                    let wi = dir(theta, phi);
+                    vals.push(b.eval(wo, wi).g as f64 * wi.z as f64 * theta.sin() * dt * dp);
+                }
+            }
+            let m = vals.len() as f64;
+            let q_mean = vals.iter().sum::<f64>() / m;
+            let q_var = vals.iter().map(|v| (v - q_mean).powi(2)).sum::<f64>() / (m - 1.0) / m;
+            // Each value already carries the whole bin's dθ dφ: the mean is the integral.
+            let q = q_mean;
+            let mean = s[k] / n as f64;
+            let var = (s2[k] / n as f64 - mean * mean).max(0.0) / n as f64;
+            chsq += (mean - q).powi(2) / (var + q_var).max(1e-12);
+            tot_s += mean;
+            tot_q += q;
+        }
+    }
+    let dof = (HT * HP) as f64;
+    let limit = chi2_quantile(dof, Z_1E3);
+    eprintln!("{name}: weighted chi2 = {chsq:.1} (limit {limit:.1}); Σ sample = {tot_s:.4}, Σ eval = {tot_q:.4}");
+    assert!(chsq < limit, "{name}: weighted chi2 {chsq:.1} ≥ {limit:.1}; Σ sample {tot_s:.4} vs Σ eval {tot_q:.4}");
+    if b.coat.distrib.effectively_smooth() {
+        // The Dirac coat reflection: chosen with probability R, weight 1.
+        let mean = spec / n as f64;
+        let se = ((spec2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+        let r = fr_dielectric(wo.z, 1.5) as f64;
+        assert!((mean - r).abs() < 5.0 * se + 1e-6, "{name}: specular {mean} ± {se} vs R = {r}");
+    } else {
+        assert_eq!(spec, 0.0, "{name}: a rough coat has no Dirac lobe");
+    }
+}
+
+#[test]
+fn coated_diffuse_sample_weights_match_eval() {
+    for (k, alpha) in [0.0f32, 0.3].into_iter().enumerate() {
+        for (j, albedo) in [0.0f32, 0.7].into_iter().enumerate() {
+            for (i, theta) in [0.3f64, 1.1].into_iter().enumerate() {
+                let b = coated(alpha, albedo, 10, 1);
+                let wo = dir(theta, 0.4);
+                coated_weight_test(
+                    &format!("coated α={alpha} albedo={albedo} θo={theta}"),
+                    b,
+                    wo,
+                    (k * 100 + j * 10 + i) as u64,
+                );
+            }
+        }
+    }
+}
+
+/// `(mean, standard error)` of the coated BSDF's sample weights (all lobes).
+fn coated_albedo(b: CoatedDiffuse, wo: Vec3, n: usize, seed: u64) -> (f64, f64) {
+    let mut rng = Rng(seed);
+    let (mut s, mut s2) = (0.0f64, 0.0f64);
+    for _ in 0..n {
+        let (uc, u) = (rng.f32(), rng.vec2());
+        let w = b.sample(wo, uc, u).map_or(0.0, |bs| bs.weight.g as f64);
+        s += w;
+        s2 += w * w;
+    }
+    let m = s / n as f64;
+    (m, ((s2 / n as f64 - m * m).max(0.0) / n as f64).sqrt())
+}
+
+#[test]
+fn coated_diffuse_white_furnace() {
+    // A (nearly) zero thickness: with albedo 0 the layer is a pure absorber
+    // of optical thickness `thickness` (pbrt's `Tr`).
+    let white = |alpha: f32, max_depth: u32| CoatedDiffuse {
+        reflectance: Rgb::ONE,
+        albedo: Rgb::ZERO,
+        thickness: 1e-5,
+        ..coated(alpha, 0.0, max_depth, 1)
+    };
+    for alpha in [0.0f32, 0.3] {
+        for theta in [0.0f64, 0.6, 1.2] {
+            let wo = dir(theta, 0.2);
+            let (e, se) = coated_albedo(white(alpha, 100), wo, 100_000, 5);
+            let (e10, se10) = coated_albedo(white(alpha, 10), wo, 100_000, 5);
+            eprintln!("coated furnace α={alpha} θ={theta}: {e:.4} ± {se:.4} (maxdepth 10: {e10:.4} ± {se10:.4})");
+            assert!(e <= 1.0 + 4.0 * se, "α={alpha} θ={theta}: energy {e} ± {se} > 1");
+            // Truncating the walk loses energy, never adds it.
+            assert!(e10 <= e + 4.0 * (se * se + se10 * se10).sqrt(), "{e10} vs {e}");
+            if theta == 0.0 {
+                // A lossless base under a lossless smooth coat reflects everything.
+                // The rough coat's single-scattering microfacet model loses the
+                // light its facets send below the horizon, at every one of the
+                // walk's internal reflections (mostly grazing, beyond the critical
+                // angle): about 30 % at α = 0.3.
+                let floor = if alpha == 0.0 { 0.98 } else { 0.6 };
+                assert!(e > floor, "α={alpha}: normal-incidence albedo {e} ≤ {floor}");
+                assert!(e10 > 0.9 * e, "α={alpha}: maxdepth 10 albedo {e10} vs {e}");
+            }
+        }
+    }
+    // An absorbing base reflects less: the test can fail.
+    let grey = CoatedDiffuse { reflectance: Rgb::splat(0.5), ..white(0.0, 100) };
+    let (e, _) = coated_albedo(grey, Vec3::Z, 50_000, 5);
+    assert!(e < 0.7, "grey base albedo {e}");
+}
+
+/// Independent estimates of the stochastic `eval` at `(wo, wi)`: the same
+/// pair perturbed by ~1e-4 (far below the BSDF's scale of variation) seeds
+/// independent walks.
+fn eval_estimates(b: &CoatedDiffuse, wo: Vec3, wi: Vec3, k: usize) -> (f64, f64) {
+    let mut v = Vec::with_capacity(k);
+    for i in 0..k {
+        let e = 1e-4 * (i as f32 + 1.0);
+        let wo = (wo + Vec3::new(e, -e, 0.0)).normalize();
+        v.push(b.eval(wo, wi).g as f64);
+    }
+    let m = v.iter().sum::<f64>() / k as f64;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k as f64 - 1.0) / k as f64;
+    (m, var)
+}
+
+#[test]
+fn coated_diffuse_reciprocity() {
+    let mut rng = Rng(77);
+    for (alpha, albedo) in [(0.0f32, 0.0f32), (0.3, 0.0), (0.3, 0.7)] {
+        let b = coated(alpha, albedo, 10, 8);
+        let (mut zsum, mut big, pairs) = (0.0f64, 0, 60);
+        for _ in 0..pairs {
+            let up = |rng: &mut Rng| {
+                let z = 0.1 + 0.9 * rng.f32();
+                let phi = 2.0 * std::f32::consts::PI * rng.f32();
+                let r = (1.0 - z * z).sqrt();
+                Vec3::new(r * phi.cos(), r * phi.sin(), z)
+            };
+            let (wo, wi) = (up(&mut rng), up(&mut rng));
+            let (a, va) = eval_estimates(&b, wo, wi, 16);
+            let (c, vc) = eval_estimates(&b, wi, wo, 16);
+            let z = (a - c) / (va + vc).max(1e-16).sqrt();
+            zsum += z;
+            big += (z.abs() > 4.0) as u32;
+            assert!(z.abs() < 6.0, "α={alpha} albedo={albedo}: f(wo,wi) {a} vs f(wi,wo) {c} (z = {z:.1})");
+        }
+        let zmean = zsum / pairs as f64;
+        eprintln!("coated reciprocity α={alpha} albedo={albedo}: mean z {zmean:.2}, |z|>4: {big}");
+        assert!(big <= 2 && zmean.abs() < 5.0 / (pairs as f64).sqrt(), "mean z {zmean}, {big} outliers");
     }
 }

@@ -285,6 +285,14 @@ impl CoatedDiffuse {
     // ---- the layered estimates --------------------------------------------
 
     /// `f(wo, wi)` (stochastic, deterministic per direction pair).
+    ///
+    /// One deliberate deviation from pbrt-v4: where a walk direction could
+    /// also have come from the presampled exit direction `wis`, pbrt weights
+    /// it with the exit interface's pdf of the *reverse* direction
+    /// (`PDF(-w, wi)`), so the two MIS weights of one path do not sum to one
+    /// and rough coats come out too dark (about 7 % at roughness 0.3 in
+    /// `tests/bsdf.rs`). We use the density with which `wis` is actually
+    /// sampled (`PDF(wi, -w)`), which makes the estimate unbiased.
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
         let same = wo.z * wi.z > 0.0;
@@ -351,7 +359,8 @@ impl CoatedDiffuse {
                         if ((z < exit_z && w.z > 0.0) || (z > exit_z && w.z < 0.0)) && !self.is_specular(exit) {
                             let f_exit = self.iface_f(exit, -w, wi, Mode::Radiance);
                             if !f_exit.is_black() {
-                                let exit_pdf = self.iface_pdf(exit, -w, wi, Lobes::Transmission);
+                                // Density with which `wis` picks this direction (see `eval`).
+                                let exit_pdf = self.iface_pdf(exit, wi, -w, Lobes::Transmission);
                                 let wt = power_heuristic(pp, exit_pdf);
                                 f += beta * f_exit * (tr(zp - exit_z, pwi) * wt);
                             }
@@ -397,7 +406,7 @@ impl CoatedDiffuse {
                         if !f_exit.is_black() {
                             let mut wt = 1.0;
                             if !self.is_specular(non_exit) {
-                                let exit_pdf = self.iface_pdf(exit, -w, wi, Lobes::Transmission);
+                                let exit_pdf = self.iface_pdf(exit, wi, -w, Lobes::Transmission);
                                 wt = power_heuristic(bs.pdf, exit_pdf);
                             }
                             f += beta * f_exit * (tr(self.thickness, bs.wi) * wt);
