@@ -346,3 +346,50 @@ fn mix_chooses_by_amount() {
     );
     assert!(load_err(dir.path(), &w).contains("refers to itself"));
 }
+
+/// A coated diffuse plane under a white sky, rendered with light sampling
+/// and BSDF sampling combined by MIS (with the layered model's approximate
+/// pdf on both sides), has radiance equal to its directional albedo, which
+/// we estimate independently from the BSDF's own samples.
+#[test]
+fn coated_diffuse_under_white_sky() {
+    use eclat::material::{CoatedDiffuse, Dielectric};
+    let dir = tempfile::tempdir().unwrap();
+    for (alpha, roughness) in [(0.0f32, 0.0f32), (0.3, 0.09)] {
+        let w = format!(
+            "Material \"coateddiffuse\" \"rgb reflectance\" [1 1 1] \"float thickness\" 0.00001 \
+             \"integer maxdepth\" 100 \"float roughness\" {roughness}\n{QUAD}"
+        );
+        let s = load_ok(dir.path(), &w);
+        assert_eq!(s.materials[0].material.type_name(), "coateddiffuse");
+        let (mean, se) = mean_and_stderr(&render_green(&s));
+        // The BSDF's albedo averaged over the view's directions (uniform on
+        // the image plane at distance 1: wo = normalize(x, y, 1)).
+        let b = CoatedDiffuse {
+            coat: Dielectric::new(1.5, alpha, alpha),
+            reflectance: Rgb::ONE,
+            thickness: 1e-5,
+            albedo: Rgb::ZERO,
+            g: 0.0,
+            max_depth: 100,
+            n_samples: 1,
+        };
+        let mut state = 12345u64;
+        let mut rnd = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (n, mut sum, mut sum2) = (100_000, 0.0f64, 0.0f64);
+        for _ in 0..n {
+            let wo = Vec3::new(2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, 1.0).normalize();
+            let v = b.sample(wo, rnd(), Vec2::new(rnd(), rnd())).map_or(0.0, |s| s.weight.g as f64);
+            sum += v;
+            sum2 += v * v;
+        }
+        let expected = sum / n as f64;
+        let se_e = ((sum2 / n as f64 - expected * expected).max(0.0) / n as f64).sqrt();
+        eprintln!("coated α={alpha} under white sky: render {mean:.4} ± {se:.4}, albedo {expected:.4} ± {se_e:.4}");
+        let tol = 5.0 * (se * se + se_e * se_e).sqrt() + 2e-3;
+        assert!((mean - expected).abs() < tol, "α={alpha}: render {mean} vs albedo {expected} (tol {tol})");
+    }
+}

@@ -51,6 +51,11 @@ struct Summary {
     power: f32,
     camera_position: Vec3,
     memory: usize,
+    /// Textures by class (float and spectrum together).
+    textures_by_class: BTreeMap<&'static str, usize>,
+    /// Distinct images of image textures, and their texel bytes.
+    images: usize,
+    image_memory: usize,
 }
 
 fn summarise(scene: &Scene) -> Summary {
@@ -73,7 +78,20 @@ fn summarise(scene: &Scene) -> Summary {
     let power = LightSet::from_scene(scene).0.total_power().max(0.0);
     let camera_position = scene.camera.world_from_camera.transform_point3(Vec3::ZERO);
     let memory = scene.shapes.iter().map(|s| mesh_bytes(&s.mesh)).sum();
-    Summary { materials_by_type, other_lights, lights, power, camera_position, memory }
+    let textures_by_class = scene.textures.count_by_class();
+    let images = scene.textures.images();
+    let image_memory = images.iter().map(|i| i.bytes()).sum();
+    Summary {
+        materials_by_type,
+        other_lights,
+        lights,
+        power,
+        camera_position,
+        memory,
+        textures_by_class,
+        images: images.len(),
+        image_memory,
+    }
 }
 
 fn material_name(scene: &Scene, i: usize) -> String {
@@ -123,6 +141,13 @@ fn print_json(scene: &Scene, name: &str, s: &Summary) {
             "max_depth": scene.integrator.max_depth,
         },
         "mesh_memory_bytes": s.memory,
+        "textures": {
+            "float": scene.textures.float.len(),
+            "spectrum": scene.textures.spectrum.len(),
+            "by_class": s.textures_by_class,
+            "images": s.images,
+            "image_memory_bytes": s.image_memory,
+        },
         "warnings": scene.warnings,
     });
     println!("{out}");
@@ -163,6 +188,18 @@ fn print_text(scene: &Scene, name: &str, s: &Summary) {
     println!("sampler: {:?}, {} spp, seed {}", scene.sampler.kind, scene.sampler.spp, scene.sampler.seed);
     println!("integrator: {:?}, maxdepth {}", scene.integrator.kind, scene.integrator.max_depth);
     println!("mesh memory: {} (approx.)", human(s.memory));
+    if !scene.textures.is_empty() {
+        let by_class: Vec<String> = s.textures_by_class.iter().map(|(t, n)| format!("{t} {n}")).collect();
+        println!(
+            "textures: {} ({} float, {} spectrum: {}); {} image(s), {}",
+            scene.textures.len(),
+            scene.textures.float.len(),
+            scene.textures.spectrum.len(),
+            by_class.join(", "),
+            s.images,
+            human(s.image_memory)
+        );
+    }
     println!("warnings: {}", scene.warnings.len());
     for w in &scene.warnings {
         println!("  {w}");
