@@ -3,7 +3,9 @@
 //! Mitsuba's BSDF tests), white furnaces, reciprocity and Fresnel values.
 
 use eclat::material::fresnel::{fr_complex, fr_complex_rgb, fr_dielectric, fr_dielectric_polarized};
-use eclat::material::{BsdfSample, CoatedDiffuse, Dielectric, DiffuseTransmission, RoughConductor, ThinDielectric};
+use eclat::material::{
+    BsdfSample, Dielectric, DiffuseTransmission, LayerBase, Layered, RoughConductor, ThinDielectric,
+};
 use eclat::math::{Vec2, Vec3};
 use eclat::spectrum::Rgb;
 use std::f64::consts::PI;
@@ -433,10 +435,10 @@ fn fresnel_values() {
 // `∫_bin eval cos dω`. That is tested below with a chi-square statistic whose
 // per-bin variances are estimated from both sides.
 
-fn coated(alpha: f32, albedo: f32, max_depth: u32, n_samples: u32) -> CoatedDiffuse {
-    CoatedDiffuse {
+fn coated(alpha: f32, albedo: f32, max_depth: u32, n_samples: u32) -> Layered {
+    Layered {
         coat: Dielectric::new(1.5, alpha, alpha),
-        reflectance: Rgb::new(0.3, 0.6, 0.9),
+        base: LayerBase::Diffuse(Rgb::new(0.3, 0.6, 0.9)),
         thickness: 0.1,
         albedo: Rgb::splat(albedo),
         g: 0.3,
@@ -464,7 +466,7 @@ fn hemi_bin(w: Vec3) -> Option<usize> {
 
 /// Weighted histogram of `sample` (non-Dirac samples) against quadrature of
 /// `eval cos`; returns (statistic, dof, Σ sampled, Σ quadrature).
-fn coated_weight_test(name: &str, b: CoatedDiffuse, wo: Vec3, seed: u64) {
+fn coated_weight_test(name: &str, b: Layered, wo: Vec3, seed: u64) {
     let n = 200_000usize;
     let (mut s, mut s2) = (vec![0.0f64; HT * HP], vec![0.0f64; HT * HP]);
     let (mut spec, mut spec2) = (0.0f64, 0.0f64);
@@ -482,6 +484,10 @@ fn coated_weight_test(name: &str, b: CoatedDiffuse, wo: Vec3, seed: u64) {
             s2[k] += w * w;
         }
     }
+    // `eval` is a heavy-tailed estimate near Dirac-like paths (a smooth base
+    // under a rough coat): average more walks per direction (`sample` does
+    // not use `n_samples`).
+    let be = Layered { n_samples: 16, ..b };
     let (sub_t, sub_p) = (12usize, 12usize);
     let (dt, dp) = (PI / 2.0 / HT as f64, 2.0 * PI / HP as f64);
     let (mut chsq, mut tot_s, mut tot_q) = (0.0, 0.0, 0.0);
@@ -494,7 +500,7 @@ fn coated_weight_test(name: &str, b: CoatedDiffuse, wo: Vec3, seed: u64) {
                 for j in 0..sub_p {
                     let phi = (p as f64 + (j as f64 + 0.5) / sub_p as f64) * dp;
                     let wi = dir(theta, phi);
-                    vals.push(b.eval(wo, wi).g as f64 * wi.z as f64 * theta.sin() * dt * dp);
+                    vals.push(be.eval(wo, wi).g as f64 * wi.z as f64 * theta.sin() * dt * dp);
                 }
             }
             let m = vals.len() as f64;
@@ -525,6 +531,19 @@ fn coated_weight_test(name: &str, b: CoatedDiffuse, wo: Vec3, seed: u64) {
 }
 
 #[test]
+fn coated_conductor_sample_weights_match_eval() {
+    let gold =
+        |alpha: f32| RoughConductor::new(Rgb::new(0.143, 0.374, 1.442), Rgb::new(3.983, 2.385, 1.603), alpha, alpha);
+    for (k, (coat, metal)) in [(0.0f32, 0.2f32), (0.3, 0.0), (0.2, 0.4)].into_iter().enumerate() {
+        for (i, theta) in [0.3f64, 1.1].into_iter().enumerate() {
+            let b = Layered { base: LayerBase::Conductor(gold(metal)), ..coated(coat, 0.0, 10, 1) };
+            let name = format!("coated conductor coat α={coat} metal α={metal} θo={theta}");
+            coated_weight_test(&name, b, dir(theta, 0.4), (500 + k * 10 + i) as u64);
+        }
+    }
+}
+
+#[test]
 fn coated_diffuse_sample_weights_match_eval() {
     for (k, alpha) in [0.0f32, 0.3].into_iter().enumerate() {
         for (j, albedo) in [0.0f32, 0.7].into_iter().enumerate() {
@@ -543,7 +562,7 @@ fn coated_diffuse_sample_weights_match_eval() {
 }
 
 /// `(mean, standard error)` of the coated BSDF's sample weights (all lobes).
-fn coated_albedo(b: CoatedDiffuse, wo: Vec3, n: usize, seed: u64) -> (f64, f64) {
+fn coated_albedo(b: Layered, wo: Vec3, n: usize, seed: u64) -> (f64, f64) {
     let mut rng = Rng(seed);
     let (mut s, mut s2) = (0.0f64, 0.0f64);
     for _ in 0..n {
@@ -560,8 +579,8 @@ fn coated_albedo(b: CoatedDiffuse, wo: Vec3, n: usize, seed: u64) -> (f64, f64) 
 fn coated_diffuse_white_furnace() {
     // A (nearly) zero thickness: with albedo 0 the layer is a pure absorber
     // of optical thickness `thickness` (pbrt's `Tr`).
-    let white = |alpha: f32, max_depth: u32| CoatedDiffuse {
-        reflectance: Rgb::ONE,
+    let white = |alpha: f32, max_depth: u32| Layered {
+        base: LayerBase::Diffuse(Rgb::ONE),
         albedo: Rgb::ZERO,
         thickness: 1e-5,
         ..coated(alpha, 0.0, max_depth, 1)
@@ -587,8 +606,16 @@ fn coated_diffuse_white_furnace() {
             }
         }
     }
+    // A perfect mirror under the coat (|η + ik| huge: F = 1) is lossless too.
+    for (alpha, floor) in [(0.0f32, 0.999), (0.2, 0.85)] {
+        let mirror = RoughConductor::new(Rgb::ONE, Rgb::splat(1e4), alpha, alpha);
+        let b = Layered { base: LayerBase::Conductor(mirror), ..white(0.0, 100) };
+        let (e, se) = coated_albedo(b, Vec3::Z, 50_000, 9);
+        eprintln!("coated mirror α={alpha} furnace: {e:.4} ± {se:.4}");
+        assert!(e <= 1.0 + 4.0 * se + 1e-4 && e > floor, "coated mirror α={alpha} albedo {e} ± {se}");
+    }
     // An absorbing base reflects less: the test can fail.
-    let grey = CoatedDiffuse { reflectance: Rgb::splat(0.5), ..white(0.0, 100) };
+    let grey = Layered { base: LayerBase::Diffuse(Rgb::splat(0.5)), ..white(0.0, 100) };
     let (e, _) = coated_albedo(grey, Vec3::Z, 50_000, 5);
     assert!(e < 0.7, "grey base albedo {e}");
 }
@@ -596,7 +623,7 @@ fn coated_diffuse_white_furnace() {
 /// Independent estimates of the stochastic `eval` at `(wo, wi)`: the same
 /// pair perturbed by ~1e-4 (far below the BSDF's scale of variation) seeds
 /// independent walks.
-fn eval_estimates(b: &CoatedDiffuse, wo: Vec3, wi: Vec3, k: usize) -> (f64, f64) {
+fn eval_estimates(b: &Layered, wo: Vec3, wi: Vec3, k: usize) -> (f64, f64) {
     let mut v = Vec::with_capacity(k);
     for i in 0..k {
         let e = 1e-4 * (i as f32 + 1.0);

@@ -353,7 +353,7 @@ fn mix_chooses_by_amount() {
 /// we estimate independently from the BSDF's own samples.
 #[test]
 fn coated_diffuse_under_white_sky() {
-    use eclat::material::{CoatedDiffuse, Dielectric};
+    use eclat::material::{Dielectric, LayerBase, Layered};
     let dir = tempfile::tempdir().unwrap();
     for (alpha, roughness) in [(0.0f32, 0.0f32), (0.3, 0.09)] {
         let w = format!(
@@ -365,9 +365,9 @@ fn coated_diffuse_under_white_sky() {
         let (mean, se) = mean_and_stderr(&render_green(&s));
         // The BSDF's albedo averaged over the view's directions (uniform on
         // the image plane at distance 1: wo = normalize(x, y, 1)).
-        let b = CoatedDiffuse {
+        let b = Layered {
             coat: Dielectric::new(1.5, alpha, alpha),
-            reflectance: Rgb::ONE,
+            base: LayerBase::Diffuse(Rgb::ONE),
             thickness: 1e-5,
             albedo: Rgb::ZERO,
             g: 0.0,

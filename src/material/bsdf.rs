@@ -28,8 +28,9 @@ pub enum Bsdf {
     ThinDielectric(super::ThinDielectric),
     /// Lambertian reflection + transmission.
     DiffuseTransmission(super::DiffuseTransmission),
-    /// Dielectric coating over a diffuse base (stochastic layered model).
-    CoatedDiffuse(super::CoatedDiffuse),
+    /// Dielectric coating over a diffuse or conductor base (stochastic
+    /// layered model).
+    Layered(super::Layered),
     /// No surface (pbrt `interface`): integrators continue the ray through
     /// it without counting a bounce. Black, never sampled.
     Null,
@@ -152,7 +153,7 @@ impl Bsdf {
             Bsdf::Dielectric(d) => d.flags(),
             Bsdf::ThinDielectric(d) => d.flags(),
             Bsdf::DiffuseTransmission(d) => d.flags(),
-            Bsdf::CoatedDiffuse(c) => c.flags(),
+            Bsdf::Layered(c) => c.flags(),
             Bsdf::Null => BsdfFlags::UNSET,
         }
     }
@@ -173,7 +174,7 @@ impl Bsdf {
             Bsdf::Dielectric(d) => d.eval(wo, wi),
             Bsdf::ThinDielectric(d) => d.eval(wo, wi),
             Bsdf::DiffuseTransmission(d) => d.eval(wo, wi),
-            Bsdf::CoatedDiffuse(c) => c.eval(wo, wi),
+            Bsdf::Layered(c) => c.eval(wo, wi),
             Bsdf::Null => Rgb::ZERO,
         }
     }
@@ -194,7 +195,7 @@ impl Bsdf {
             Bsdf::Dielectric(d) => d.pdf(wo, wi),
             Bsdf::ThinDielectric(d) => d.pdf(wo, wi),
             Bsdf::DiffuseTransmission(d) => d.pdf(wo, wi),
-            Bsdf::CoatedDiffuse(c) => c.pdf(wo, wi),
+            Bsdf::Layered(c) => c.pdf(wo, wi),
             Bsdf::Null => 0.0,
         }
     }
@@ -208,7 +209,7 @@ impl Bsdf {
             Bsdf::Dielectric(d) => return d.sample(wo, uc, u),
             Bsdf::ThinDielectric(d) => return d.sample(wo, uc, u),
             Bsdf::DiffuseTransmission(d) => return d.sample(wo, uc, u),
-            Bsdf::CoatedDiffuse(c) => return c.sample(wo, uc, u),
+            Bsdf::Layered(c) => return c.sample(wo, uc, u),
             Bsdf::Null => return None,
             _ => {}
         }

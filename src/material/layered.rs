@@ -1,15 +1,17 @@
-//! pbrt-v4 `coateddiffuse`: `LayeredBxDF<DielectricBxDF, DiffuseBxDF,
-//! twoSided = true>` — a dielectric coating over a Lambertian base with an
-//! optional homogeneous medium (albedo, Henyey–Greenstein `g`) between them.
+//! pbrt-v4 `coateddiffuse` and `coatedconductor`: `LayeredBxDF<DielectricBxDF,
+//! DiffuseBxDF | ConductorBxDF, twoSided = true>` — a dielectric coating over
+//! a Lambertian or conductor base with an optional homogeneous medium
+//! (albedo, Henyey–Greenstein `g`) between them.
 //!
 //! As in pbrt-v4, `eval`, `sample` and `pdf` are stochastic estimates (random
 //! walks through the layers, `nsamples` of them), made deterministic by
 //! seeding their generator with hashes of the directions (and, for `sample`,
 //! of the sample values). `sample`'s weight is unbiased for `f cos / p` of
-//! the walk; its `pdf` is pbrt's approximate [`pdf`](CoatedDiffuse::pdf),
+//! the walk; its `pdf` is pbrt's approximate [`pdf`](Layered::pdf),
 //! meant for MIS only (pbrt's `pdfIsProportional`).
 
 use super::bsdf::{BsdfFlags, BsdfSample};
+use super::conductor::RoughConductor;
 use super::dielectric::Dielectric;
 use super::fresnel::{fr_dielectric, reflect, refract};
 use super::hash::{hash_floats, hash_vec3, HashRng};
@@ -18,13 +20,22 @@ use crate::math::{Frame, Vec2, Vec3};
 use crate::spectrum::Rgb;
 use std::f32::consts::{FRAC_1_PI, PI};
 
-/// The coated-diffuse BSDF's parameters (already evaluated at a point).
+/// The bottom layer of a [`Layered`] BSDF.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CoatedDiffuse {
+pub enum LayerBase {
+    /// Lambertian of this reflectance (pbrt `coateddiffuse` `reflectance`).
+    Diffuse(Rgb),
+    /// A conductor (pbrt `coatedconductor`; its index relative to the coat).
+    Conductor(RoughConductor),
+}
+
+/// A layered BSDF's parameters (already evaluated at a point).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layered {
     /// The coating (pbrt `eta`, roughness).
     pub coat: Dielectric,
-    /// Base diffuse reflectance (pbrt `reflectance`).
-    pub reflectance: Rgb,
+    /// The base.
+    pub base: LayerBase,
     /// Layer thickness (pbrt `thickness`, in units of the medium's mean free path).
     pub thickness: f32,
     /// Single-scattering albedo of the medium (pbrt `albedo`; 0 = no medium).
@@ -117,7 +128,7 @@ fn sample_hg(wo: Vec3, g: f32, u: Vec2) -> (Vec3, f32) {
     (wi, hg(cos, g))
 }
 
-impl CoatedDiffuse {
+impl Layered {
     /// Lobe kinds (pbrt `LayeredBxDF::Flags`): reflection, diffuse when the
     /// base or the medium scatters, specular when the coat is smooth.
     pub fn flags(&self) -> BsdfFlags {
@@ -125,9 +136,10 @@ impl CoatedDiffuse {
         if self.coat.distrib.effectively_smooth() || self.coat.eta == 1.0 {
             f = f | BsdfFlags::SPECULAR;
         }
-        if !self.reflectance.is_black() || !self.albedo.is_black() {
+        let diffuse_base = matches!(self.base, LayerBase::Diffuse(r) if !r.is_black());
+        if diffuse_base || !self.albedo.is_black() {
             f = f | BsdfFlags::DIFFUSE;
-        } else if !self.is_smooth_coat() {
+        } else if !self.is_smooth_coat() || !self.is_specular(Side::Bottom) {
             f = f | BsdfFlags::GLOSSY;
         }
         f
@@ -140,7 +152,7 @@ impl CoatedDiffuse {
     fn is_specular(&self, side: Side) -> bool {
         match side {
             Side::Top => self.is_smooth_coat(),
-            Side::Bottom => false,
+            Side::Bottom => matches!(self.base, LayerBase::Conductor(c) if c.distrib.effectively_smooth()),
         }
     }
 
@@ -148,13 +160,11 @@ impl CoatedDiffuse {
 
     fn iface_f(&self, side: Side, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb {
         match side {
-            Side::Bottom => {
-                if wo.z * wi.z > 0.0 {
-                    self.reflectance * FRAC_1_PI
-                } else {
-                    Rgb::ZERO
-                }
-            }
+            Side::Bottom => match self.base {
+                LayerBase::Diffuse(r) if wo.z * wi.z > 0.0 => r * FRAC_1_PI,
+                LayerBase::Diffuse(_) => Rgb::ZERO,
+                LayerBase::Conductor(c) => c.eval(wo, wi),
+            },
             Side::Top => {
                 let f = self.coat.eval(wo, wi);
                 if mode == Mode::Importance && wo.z * wi.z < 0.0 {
@@ -169,13 +179,12 @@ impl CoatedDiffuse {
 
     fn iface_pdf(&self, side: Side, wo: Vec3, wi: Vec3, lobes: Lobes) -> f32 {
         match side {
-            Side::Bottom => {
-                if lobes.refl() && wo.z * wi.z > 0.0 {
-                    wi.z.abs() * FRAC_1_PI
-                } else {
-                    0.0
-                }
-            }
+            Side::Bottom => match self.base {
+                LayerBase::Diffuse(_) if lobes.refl() && wo.z * wi.z > 0.0 => wi.z.abs() * FRAC_1_PI,
+                LayerBase::Diffuse(_) => 0.0,
+                LayerBase::Conductor(c) if lobes.refl() => c.pdf(wo, wi),
+                LayerBase::Conductor(_) => 0.0,
+            },
             Side::Top => self.coat_pdf(wo, wi, lobes),
         }
     }
@@ -186,12 +195,24 @@ impl CoatedDiffuse {
                 if !lobes.refl() || wo.z == 0.0 {
                     return None;
                 }
+                let r = match self.base {
+                    LayerBase::Diffuse(r) => r,
+                    LayerBase::Conductor(c) => {
+                        let s = c.sample(wo, uc, u)?;
+                        if s.wi.z == 0.0 {
+                            return None;
+                        }
+                        // BSDF value back from the weight f |cos| / pdf.
+                        let f = s.weight * (s.pdf / s.wi.z.abs());
+                        return Some(Lobe { f, wi: s.wi, pdf: s.pdf, specular: s.specular, transmission: false });
+                    }
+                };
                 let mut wi = cosine_hemisphere(u);
                 if wo.z < 0.0 {
                     wi.z = -wi.z;
                 }
                 let pdf = wi.z.abs() * FRAC_1_PI;
-                let f = self.reflectance * FRAC_1_PI;
+                let f = r * FRAC_1_PI;
                 Some(Lobe { f, wi, pdf, specular: false, transmission: false })
             }
             Side::Top => self.coat_sample(wo, uc, u, mode, lobes),
@@ -587,10 +608,10 @@ impl CoatedDiffuse {
 mod tests {
     use super::*;
 
-    fn coated(alpha: f32) -> CoatedDiffuse {
-        CoatedDiffuse {
+    fn coated(alpha: f32) -> Layered {
+        Layered {
             coat: Dielectric::new(1.5, alpha, alpha),
-            reflectance: Rgb::splat(0.8),
+            base: LayerBase::Diffuse(Rgb::splat(0.8)),
             thickness: 0.01,
             albedo: Rgb::ZERO,
             g: 0.0,

@@ -16,9 +16,9 @@ mod transmission;
 pub use bsdf::{Bsdf, BsdfFlags, BsdfSample};
 pub use conductor::RoughConductor;
 pub use dielectric::{Dielectric, ThinDielectric};
-pub use layered::CoatedDiffuse;
+pub use layered::{LayerBase, Layered};
 pub use microfacet::{roughness_to_alpha, TrowbridgeReitz};
-pub use textured::{CoatedDiffuseParams, ConductorSpec, Roughness, TexturedMaterial};
+pub use textured::{CoatedConductorParams, CoatedDiffuseParams, ConductorSpec, Roughness, TexturedMaterial};
 pub use transmission::DiffuseTransmission;
 
 use crate::math::Vec3;
@@ -55,6 +55,8 @@ pub enum Material {
     /// pbrt `coateddiffuse`: a dielectric coating over a diffuse base
     /// (pbrt-v4's stochastic layered BSDF).
     CoatedDiffuse(CoatedDiffuseParams),
+    /// pbrt `coatedconductor`: a dielectric coating over a conductor.
+    CoatedConductor(CoatedConductorParams),
     /// A diffuse, diffuse-transmission, conductor or dielectric material
     /// with textured parameters.
     Textured(TexturedMaterial),
@@ -82,9 +84,13 @@ impl Material {
             Material::Dielectric(d) => Bsdf::Dielectric(d),
             Material::ThinDielectric(d) => Bsdf::ThinDielectric(d),
             Material::DiffuseTransmission(d) => Bsdf::DiffuseTransmission(d),
-            Material::CoatedDiffuse(c) if c.is_constant() => Bsdf::CoatedDiffuse(c.at(&Textures::default(), &ORIGIN)),
+            Material::CoatedDiffuse(c) if c.is_constant() => Bsdf::Layered(c.at(&Textures::default(), &ORIGIN)),
+            Material::CoatedConductor(c) if c.is_constant() => Bsdf::Layered(c.at(&Textures::default(), &ORIGIN)),
             Material::Interface => Bsdf::Null,
-            Material::CoatedDiffuse(_) | Material::Textured(_) | Material::Mix { .. } => return None,
+            Material::CoatedDiffuse(_)
+            | Material::CoatedConductor(_)
+            | Material::Textured(_)
+            | Material::Mix { .. } => return None,
         })
     }
 
@@ -92,7 +98,8 @@ impl Material {
     /// the material list): it gives [`Bsdf::Null`]; see [`choose_mix`].
     pub fn bsdf_at(&self, textures: &Textures, ctx: &TexCtx) -> Bsdf {
         match self {
-            Material::CoatedDiffuse(c) => Bsdf::CoatedDiffuse(c.at(textures, ctx)),
+            Material::CoatedDiffuse(c) => Bsdf::Layered(c.at(textures, ctx)),
+            Material::CoatedConductor(c) => Bsdf::Layered(c.at(textures, ctx)),
             Material::Textured(t) => t.bsdf(textures, ctx),
             Material::Mix { .. } => Bsdf::Null,
             m => m.constant_bsdf().unwrap_or(Bsdf::Null),
@@ -116,6 +123,7 @@ impl Material {
             Material::ThinDielectric(d) => Rgb::splat(d.reflectance(1.0).0),
             Material::DiffuseTransmission(d) => d.r,
             Material::CoatedDiffuse(c) => c.albedo(textures),
+            Material::CoatedConductor(c) => c.albedo(textures),
             Material::Textured(t) => t.albedo(textures),
             Material::Mix { .. } | Material::Interface => Rgb::ZERO,
         }
@@ -131,6 +139,7 @@ impl Material {
             Material::ThinDielectric(_) => "thindielectric",
             Material::DiffuseTransmission(_) => "diffusetransmission",
             Material::CoatedDiffuse(_) => "coateddiffuse",
+            Material::CoatedConductor(_) => "coatedconductor",
             Material::Textured(t) => t.type_name(),
             Material::Mix { .. } => "mix",
             Material::Interface => "interface",

@@ -1,7 +1,7 @@
 //! Materials with texture-valued parameters, turned into a [`Bsdf`] at each
 //! shading point (pbrt-v4 `Material::GetBxDF` with a texture evaluator).
 
-use super::{roughness_to_alpha, Bsdf, CoatedDiffuse, Dielectric, DiffuseTransmission, RoughConductor};
+use super::{roughness_to_alpha, Bsdf, Dielectric, DiffuseTransmission, LayerBase, Layered, RoughConductor};
 use crate::spectrum::Rgb;
 use crate::texture::{FloatParam, SpectrumParam, TexCtx, Textures};
 
@@ -160,11 +160,11 @@ pub struct CoatedDiffuseParams {
 
 impl CoatedDiffuseParams {
     /// The layered BSDF at `ctx`.
-    pub fn at(&self, t: &Textures, ctx: &TexCtx) -> CoatedDiffuse {
+    pub fn at(&self, t: &Textures, ctx: &TexCtx) -> Layered {
         let (ax, ay) = self.roughness.alphas(t, ctx);
-        CoatedDiffuse {
+        Layered {
             coat: Dielectric::new(if self.eta == 0.0 { 1.0 } else { self.eta }, ax, ay),
-            reflectance: albedo(t.eval(self.reflectance, ctx)),
+            base: LayerBase::Diffuse(albedo(t.eval(self.reflectance, ctx))),
             thickness: t.eval(self.thickness, ctx).max(f32::MIN_POSITIVE),
             albedo: albedo(t.eval(self.albedo, ctx)),
             g: t.eval(self.g, ctx).clamp(-0.99, 0.99),
@@ -193,6 +193,93 @@ impl CoatedDiffuseParams {
                 v: FloatParam::Const(t.average(self.roughness.v)),
                 remap: self.roughness.remap,
             },
+            thickness: FloatParam::Const(t.average(self.thickness)),
+            g: FloatParam::Const(t.average(self.g)),
+            ..*self
+        };
+        mean.at(&Textures::default(), &TexCtx { p: Default::default(), uv: Default::default() }).albedo_estimate()
+    }
+}
+
+/// pbrt `coatedconductor` parameters (`interface.*` for the coat,
+/// `conductor.*` for the base); roughnesses, `reflectance`, `albedo`,
+/// `thickness` and `g` may be textured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoatedConductorParams {
+    /// `interface.eta` (default 1.5; 0 means 1).
+    pub interface_eta: f32,
+    /// `interface.roughness` etc. (default 0).
+    pub interface_roughness: Roughness,
+    /// The conductor's `conductor.eta`/`conductor.k` (default copper) or `reflectance`.
+    pub conductor: ConductorSpec,
+    /// `conductor.roughness` etc. (default 0).
+    pub conductor_roughness: Roughness,
+    /// Medium `albedo` (default 0).
+    pub albedo: SpectrumParam,
+    /// `thickness` (default 0.01).
+    pub thickness: FloatParam,
+    /// `g` (default 0).
+    pub g: FloatParam,
+    /// `maxdepth` (default 10).
+    pub max_depth: u32,
+    /// `nsamples` (default 1).
+    pub n_samples: u32,
+}
+
+impl CoatedConductorParams {
+    /// The layered BSDF at `ctx`. As pbrt-v4, the conductor's index is taken
+    /// relative to the coat (`eta / interface.eta`, `k / interface.eta`).
+    pub fn at(&self, t: &Textures, ctx: &TexCtx) -> Layered {
+        let ieta = if self.interface_eta == 0.0 { 1.0 } else { self.interface_eta };
+        let (ax, ay) = self.interface_roughness.alphas(t, ctx);
+        let (cx, cy) = self.conductor_roughness.alphas(t, ctx);
+        let (eta, k) = match self.conductor {
+            ConductorSpec::EtaK { eta, k } => (eta, k),
+            ConductorSpec::Reflectance(r) => {
+                let c = RoughConductor::from_reflectance(albedo(t.eval(r, ctx)), 0.0, 0.0);
+                (c.eta, c.k)
+            }
+        };
+        Layered {
+            coat: Dielectric::new(ieta, ax, ay),
+            base: LayerBase::Conductor(RoughConductor::new(eta * (1.0 / ieta), k * (1.0 / ieta), cx, cy)),
+            thickness: t.eval(self.thickness, ctx).max(f32::MIN_POSITIVE),
+            albedo: albedo(t.eval(self.albedo, ctx)),
+            g: t.eval(self.g, ctx).clamp(-0.99, 0.99),
+            max_depth: self.max_depth,
+            n_samples: self.n_samples.max(1),
+        }
+    }
+
+    /// True when no parameter is textured.
+    pub fn is_constant(&self) -> bool {
+        let refl = match self.conductor {
+            ConductorSpec::Reflectance(r) => r.constant().is_some(),
+            ConductorSpec::EtaK { .. } => true,
+        };
+        refl && self.albedo.constant().is_some()
+            && self.interface_roughness.constant().is_some()
+            && self.conductor_roughness.constant().is_some()
+            && self.thickness.constant().is_some()
+            && self.g.constant().is_some()
+    }
+
+    /// Diffuse approximation: the layered model's hemispherical albedo with
+    /// textures at their mean.
+    pub fn albedo(&self, t: &Textures) -> Rgb {
+        let mean_r = |r: Roughness| Roughness {
+            u: FloatParam::Const(t.average(r.u)),
+            v: FloatParam::Const(t.average(r.v)),
+            remap: r.remap,
+        };
+        let mean = CoatedConductorParams {
+            interface_roughness: mean_r(self.interface_roughness),
+            conductor_roughness: mean_r(self.conductor_roughness),
+            conductor: match self.conductor {
+                ConductorSpec::Reflectance(r) => ConductorSpec::Reflectance(SpectrumParam::Const(t.average(r))),
+                c => c,
+            },
+            albedo: SpectrumParam::Const(t.average(self.albedo)),
             thickness: FloatParam::Const(t.average(self.thickness)),
             g: FloatParam::Const(t.average(self.g)),
             ..*self

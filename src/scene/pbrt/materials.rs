@@ -4,8 +4,8 @@ use super::params::{PType, Param, ParamList};
 use super::textures::TextureState;
 use super::{Loc, Result};
 use crate::material::{
-    CoatedDiffuseParams, ConductorSpec, Dielectric, DiffuseTransmission, Material, RoughConductor, Roughness,
-    TexturedMaterial, ThinDielectric,
+    CoatedConductorParams, CoatedDiffuseParams, ConductorSpec, Dielectric, DiffuseTransmission, Material,
+    RoughConductor, Roughness, TexturedMaterial, ThinDielectric,
 };
 use crate::scene::AreaEmission;
 use crate::spectrum::Rgb;
@@ -103,7 +103,8 @@ pub(super) fn make_material(
             p.ignore(&["type"]);
             return Ok(("interface", Material::Interface));
         }
-        "coatedconductor" | "mix" | "measured" | "subsurface" | "hair" => {
+        "coatedconductor" => "coatedconductor",
+        "mix" | "measured" | "subsurface" | "hair" => {
             return Err(loc.error(format!("material {ty:?} is not supported yet")));
         }
         _ => return Err(loc.error(format!("unknown material {ty:?}"))),
@@ -123,7 +124,7 @@ pub(super) fn make_material(
         "conductor" => conductor(p, loc, tex)?,
         "dielectric" => {
             let eta = eta_param(p, loc)?;
-            let roughness = roughness(p, tex)?;
+            let roughness = roughness(p, tex, "")?;
             match roughness.constant() {
                 Some((ax, ay)) => Material::Dielectric(Dielectric::new(eta, ax, ay)),
                 None => Material::Textured(TexturedMaterial::Dielectric { eta, roughness }),
@@ -131,6 +132,7 @@ pub(super) fn make_material(
         }
         "thindielectric" => Material::ThinDielectric(ThinDielectric::new(eta_param(p, loc)?)),
         "coateddiffuse" => coated_diffuse(p, loc, tex)?,
+        "coatedconductor" => coated_conductor(p, loc, tex)?,
         _ => {
             let r = albedo_param(p, "reflectance", Rgb::splat(0.25), tex)?;
             let t = albedo_param(p, "transmittance", Rgb::splat(0.25), tex)?;
@@ -161,11 +163,12 @@ pub(super) fn mix_params(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result
     Ok(([a.clone(), b.clone()], amount))
 }
 
-/// pbrt's `coateddiffuse` parameters.
-fn coated_diffuse(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
-    let reflectance = albedo_param(p, "reflectance", Rgb::splat(0.5), tex)?;
+/// The medium and walk parameters shared by pbrt's layered materials:
+/// `albedo`, `thickness`, `g`, `maxdepth`, `nsamples`.
+type LayerParams = (SpectrumParam, FloatParam, FloatParam, u32, u32);
+
+fn layer_params(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<LayerParams> {
     let albedo = albedo_param(p, "albedo", Rgb::ZERO, tex)?;
-    let roughness = roughness(p, tex)?;
     let thickness = tex.float(p, "thickness", 0.01)?;
     if let Some(t) = thickness.constant() {
         if !(t > 0.0) {
@@ -180,7 +183,6 @@ fn coated_diffuse(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Materi
             return Err(at.error(format!("\"g\" must be in (-1, 1), got {g}")));
         }
     }
-    let eta = eta_param(p, loc)?;
     let count = |name: &str, default: i32, min: i32| -> Result<u32> {
         match p.int_opt(name)? {
             None => Ok(default as u32),
@@ -190,8 +192,15 @@ fn coated_diffuse(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Materi
             Some((v, _)) => Ok(v as u32),
         }
     };
-    let max_depth = count("maxdepth", 10, 0)?;
-    let n_samples = count("nsamples", 1, 1)?;
+    Ok((albedo, thickness, g, count("maxdepth", 10, 0)?, count("nsamples", 1, 1)?))
+}
+
+/// pbrt's `coateddiffuse` parameters.
+fn coated_diffuse(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
+    let reflectance = albedo_param(p, "reflectance", Rgb::splat(0.5), tex)?;
+    let roughness = roughness(p, tex, "")?;
+    let (albedo, thickness, g, max_depth, n_samples) = layer_params(p, loc, tex)?;
+    let eta = eta_param(p, loc)?;
     Ok(Material::CoatedDiffuse(CoatedDiffuseParams {
         reflectance,
         albedo,
@@ -206,29 +215,38 @@ fn coated_diffuse(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Materi
 
 /// pbrt's `roughness` / `uroughness` / `vroughness` (float or texture) and
 /// `remaproughness` (alpha = sqrt(roughness) when remapping).
-fn roughness(p: &ParamList, tex: &TextureState) -> Result<Roughness> {
-    let r = tex.float(p, "roughness", 0.0)?;
-    let one = |name: &str| -> Result<FloatParam> {
-        if p.find(name, &[PType::Float, PType::Texture])?.is_some() {
-            tex.float(p, name, 0.0)
+/// `prefix` is `""`, `"interface."` or `"conductor."`.
+fn roughness(p: &ParamList, tex: &TextureState, prefix: &str) -> Result<Roughness> {
+    let r = tex.float(p, &format!("{prefix}roughness"), 0.0)?;
+    let one = |name: String| -> Result<FloatParam> {
+        if p.find(&name, &[PType::Float, PType::Texture])?.is_some() {
+            tex.float(p, &name, 0.0)
         } else {
             Ok(r)
         }
     };
-    let (u, v) = (one("uroughness")?, one("vroughness")?);
+    let (u, v) = (one(format!("{prefix}uroughness"))?, one(format!("{prefix}vroughness"))?);
     Ok(Roughness { u, v, remap: p.bool("remaproughness", true)? })
 }
 
 /// Index of refraction: `float eta` (default 1.5) or one of pbrt's named
 /// glass spectra, taken at the sodium d line (587.6 nm).
 fn eta_param(p: &ParamList, loc: &Loc) -> Result<f32> {
-    if let Some(q) = p.find("eta", &[PType::Float, PType::Spectrum, PType::Texture])? {
+    let _ = loc;
+    eta_named(p, "eta")
+}
+
+/// [`eta_param`] for a parameter called `name`.
+fn eta_named(p: &ParamList, name: &str) -> Result<f32> {
+    if let Some(q) = p.find(name, &[PType::Float, PType::Spectrum, PType::Texture])? {
         let eta = match q.ty {
             PType::Float => match *q.nums() {
                 [v] => v,
-                _ => return Err(q.loc.error("float parameter \"eta\" needs exactly 1 value")),
+                _ => return Err(q.loc.error(format!("float parameter {name:?} needs exactly 1 value"))),
             },
-            PType::Texture => return Err(q.loc.error("a textured \"eta\" is not supported yet (use a float)")),
+            PType::Texture => {
+                return Err(q.loc.error(format!("a textured {name:?} is not supported yet (use a float)")))
+            }
             _ => match q.strs() {
                 [s] => match s.as_str() {
                     "glass-BK7" => 1.5168,
@@ -241,18 +259,19 @@ fn eta_param(p: &ParamList, loc: &Loc) -> Result<f32> {
                     other => {
                         return Err(q
                             .loc
-                            .error(format!("spectrum {other:?} for \"eta\" is not supported (use a float)")))
+                            .error(format!("spectrum {other:?} for {name:?} is not supported (use a float)")))
                     }
                 },
-                _ => return Err(q.loc.error("spectrum parameter \"eta\" is not supported yet (use a float)")),
+                _ => {
+                    return Err(q.loc.error(format!("spectrum parameter {name:?} is not supported yet (use a float)")))
+                }
             },
         };
         if !(eta > 0.0) {
-            return Err(q.loc.error(format!("\"eta\" must be positive, got {eta}")));
+            return Err(q.loc.error(format!("{name:?} must be positive, got {eta}")));
         }
         return Ok(eta as f32);
     }
-    let _ = loc;
     Ok(1.5)
 }
 
@@ -277,7 +296,20 @@ fn named_metal(name: &str) -> Option<[f64; 3]> {
 /// pbrt's `conductor`: complex Fresnel (`eta`, `k` as rgb or named metal
 /// spectra; or `reflectance`), Trowbridge–Reitz roughness.
 fn conductor(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
-    let roughness = roughness(p, tex)?;
+    let roughness = roughness(p, tex, "")?;
+    let spec = conductor_spec(p, loc, tex, "conductor", "")?;
+    Ok(match (spec, roughness.constant()) {
+        (ConductorSpec::EtaK { eta, k }, Some((ax, ay))) => Material::Conductor(RoughConductor::new(eta, k, ax, ay)),
+        (ConductorSpec::Reflectance(SpectrumParam::Const(r)), Some((ax, ay))) => {
+            Material::Conductor(RoughConductor::from_reflectance(r, ax, ay))
+        }
+        (spec, _) => Material::Textured(TexturedMaterial::Conductor { spec, roughness }),
+    })
+}
+
+/// A conductor's Fresnel parameters: `{prefix}eta` / `{prefix}k` (rgb or
+/// named metal spectra, default copper) or `reflectance` (maybe textured).
+fn conductor_spec(p: &ParamList, loc: &Loc, tex: &TextureState, material: &str, prefix: &str) -> Result<ConductorSpec> {
     let reflectance = match p.find("reflectance", &[PType::Rgb, PType::Spectrum, PType::Blackbody, PType::Texture])? {
         None => None,
         Some(q) => Some((albedo_param(p, "reflectance", Rgb::ONE, tex)?, q.loc.clone())),
@@ -297,22 +329,33 @@ fn conductor(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
             Some((Spec::Rgb(c), _)) => Ok(Some(c)),
         }
     };
-    let eta = named_or_rgb("eta")?;
-    let k = named_or_rgb("k")?;
-    let spec = match reflectance {
+    let (eta_name, k_name) = (format!("{prefix}eta"), format!("{prefix}k"));
+    let eta = named_or_rgb(&eta_name)?;
+    let k = named_or_rgb(&k_name)?;
+    Ok(match reflectance {
         Some(_) if eta.is_some() || k.is_some() => {
-            return Err(loc.error("material \"conductor\" cannot have both \"reflectance\" and \"eta\"/\"k\""));
+            return Err(loc
+                .error(format!("material {material:?} cannot have both \"reflectance\" and {eta_name:?}/{k_name:?}")));
         }
         Some((r, _)) => ConductorSpec::Reflectance(r),
         None => ConductorSpec::EtaK { eta: to_rgb(eta.unwrap_or(COPPER_ETA)), k: to_rgb(k.unwrap_or(COPPER_K)) },
-    };
-    Ok(match (spec, roughness.constant()) {
-        (ConductorSpec::EtaK { eta, k }, Some((ax, ay))) => Material::Conductor(RoughConductor::new(eta, k, ax, ay)),
-        (ConductorSpec::Reflectance(SpectrumParam::Const(r)), Some((ax, ay))) => {
-            Material::Conductor(RoughConductor::from_reflectance(r, ax, ay))
-        }
-        (spec, _) => Material::Textured(TexturedMaterial::Conductor { spec, roughness }),
     })
+}
+
+/// pbrt's `coatedconductor`.
+fn coated_conductor(p: &ParamList, loc: &Loc, tex: &TextureState) -> Result<Material> {
+    let (albedo, thickness, g, max_depth, n_samples) = layer_params(p, loc, tex)?;
+    Ok(Material::CoatedConductor(CoatedConductorParams {
+        interface_eta: eta_named(p, "interface.eta")?,
+        interface_roughness: roughness(p, tex, "interface.")?,
+        conductor: conductor_spec(p, loc, tex, "coatedconductor", "conductor.")?,
+        conductor_roughness: roughness(p, tex, "conductor.")?,
+        albedo,
+        thickness,
+        g,
+        max_depth,
+        n_samples,
+    }))
 }
 
 /// Converts `AreaLightSource "diffuse"`; `None` when it emits nothing.

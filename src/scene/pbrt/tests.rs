@@ -198,9 +198,60 @@ fn conductors_dielectrics_and_transmitters() {
 }
 
 #[test]
+fn layered_mix_and_interface_materials() {
+    use crate::material::{ConductorSpec, LayerBase};
+    use crate::texture::Param;
+    let w = format!("Material \"coateddiffuse\"\n{TRI}");
+    let Material::CoatedDiffuse(c) = ok(&scene("", &w)).materials[0].material else { panic!() };
+    assert_eq!((c.eta, c.max_depth, c.n_samples), (1.5, 10, 1));
+    assert_eq!((c.reflectance, c.albedo), (Param::Const(Rgb::splat(0.5)), Param::Const(Rgb::ZERO)));
+    assert_eq!((c.thickness, c.g, c.roughness.u), (Param::Const(0.01), Param::Const(0.0), Param::Const(0.0)));
+    assert!(c.is_constant());
+    let w = format!(
+        "Material \"coatedconductor\" \"float interface.eta\" 2 \"float conductor.roughness\" 0.25 \
+         \"rgb conductor.eta\" [2 2 2] \"rgb conductor.k\" [4 4 4] \"bool remaproughness\" false\n{TRI}"
+    );
+    let s = ok(&scene("", &w));
+    let m = s.materials[0].material;
+    assert_eq!(m.type_name(), "coatedconductor");
+    let Some(crate::material::Bsdf::Layered(b)) = m.constant_bsdf() else { panic!("{m:?}") };
+    let LayerBase::Conductor(c) = b.base else { panic!() };
+    // pbrt-v4: the conductor's index is relative to the coat.
+    assert_eq!((c.eta.g, c.k.g, c.distrib.alpha_x, b.coat.eta), (1.0, 2.0, 0.25, 2.0));
+    let w = format!("Material \"coatedconductor\" \"rgb reflectance\" [0.5 0.5 0.5]\n{TRI}");
+    let Material::CoatedConductor(c) = ok(&scene("", &w)).materials[0].material else { panic!() };
+    assert!(matches!(c.conductor, ConductorSpec::Reflectance(_)));
+    let w = "Material \"coatedconductor\" \"rgb reflectance\" [0.5 0.5 0.5] \"rgb conductor.eta\" [1 1 1]\n";
+    assert!(err(&scene("", w)).contains("cannot have both \"reflectance\" and \"conductor.eta\"/\"conductor.k\""));
+    let w = "Material \"coateddiffuse\" \"float g\" 1\n";
+    assert_eq!(err(&scene("", w)), "t.pbrt:3:26: \"g\" must be in (-1, 1), got 1");
+    let w = "Material \"coateddiffuse\" \"integer nsamples\" 0\n";
+    assert_eq!(err(&scene("", w)), "t.pbrt:3:26: \"nsamples\" must be between 1 and 10000, got 0");
+    for name in ["interface", "none", ""] {
+        let w = format!("Material \"{name}\"\n{TRI}");
+        assert!(matches!(ok(&scene("", &w)).materials[0].material, Material::Interface), "{name:?}");
+    }
+    // Mix materials are stored after the mix, in order of use; shapes use the mix.
+    let w = format!(
+        "MakeNamedMaterial \"a\" \"string type\" \"diffuse\"\nMakeNamedMaterial \"b\" \"string type\" \"conductor\"\n\
+         Material \"mix\" \"string materials\" [\"b\" \"a\"] \"float amount\" 0.25\n{TRI}"
+    );
+    let s = ok(&scene("", &w));
+    let names: Vec<&str> = s.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["mix#0", "b", "a"]);
+    assert!(
+        matches!(s.materials[0].material, Material::Mix { materials: [1, 2], amount: Param::Const(a) } if a == 0.25)
+    );
+    assert_eq!(s.shapes[0].material, 0);
+    // Radiosity's albedo of the mix: the amount-weighted blend.
+    let want = s.material_albedo(1) * 0.75 + s.material_albedo(2) * 0.25;
+    assert!((s.material_albedo(0).g - want.g).abs() < 1e-6);
+}
+
+#[test]
 fn material_errors() {
-    let w = "Material \"coatedconductor\"\n";
-    assert_eq!(err(&scene("", w)), "t.pbrt:3:1: material \"coatedconductor\" is not supported yet");
+    let w = "Material \"measured\"\n";
+    assert_eq!(err(&scene("", w)), "t.pbrt:3:1: material \"measured\" is not supported yet");
     assert_eq!(err(&scene("", "Material \"plastic\"\n")), "t.pbrt:3:1: unknown material \"plastic\"");
     let w = "Material \"diffuse\" \"texture reflectance\" \"checks\"\n";
     assert_eq!(err(&scene("", w)), "t.pbrt:3:20: unknown spectrum texture \"checks\" for parameter \"reflectance\"");
