@@ -393,3 +393,58 @@ fn coated_diffuse_under_white_sky() {
         assert!((mean - expected).abs() < tol, "α={alpha}: render {mean} vs albedo {expected} (tol {tol})");
     }
 }
+
+/// glTF `baseColorTexture` becomes an sRGB image texture with glTF's uv
+/// convention (image row 0 at v = 0).
+#[test]
+fn gltf_base_color_texture() {
+    let dir = tempfile::tempdir().unwrap();
+    write_png(&dir.path().join("albedo.png"));
+    // Quad positions, uvs (image-space: row 0 at v = 0) and indices.
+    let mut bin = Vec::new();
+    for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]] {
+        p.iter().for_each(|v| bin.extend_from_slice(&v.to_le_bytes()));
+    }
+    for uv in [[0.0f32, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]] {
+        uv.iter().for_each(|v| bin.extend_from_slice(&v.to_le_bytes()));
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    std::fs::write(dir.path().join("q.bin"), &bin).unwrap();
+    let json = r#"{
+  "asset": {"version": "2.0"},
+  "scenes": [{"nodes": [0]}],
+  "nodes": [{"mesh": 0}],
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+  "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0}}],
+  "textures": [{"source": 0, "sampler": 0}],
+  "samplers": [{"magFilter": 9728}],
+  "images": [{"uri": "albedo.png"}],
+  "buffers": [{"uri": "q.bin", "byteLength": 92}],
+  "bufferViews": [
+    {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+    {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+    {"buffer": 0, "byteOffset": 80, "byteLength": 12}
+  ],
+  "accessors": [
+    {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+    {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+    {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+  ]
+}"#;
+    let path = dir.path().join("q.gltf");
+    std::fs::write(&path, json).unwrap();
+    let s = load(&path).unwrap();
+    assert!(!s.warnings.iter().any(|w| w.contains("textures")), "{:?}", s.warnings);
+    // Image row 0 (red, green) is at glTF v = 0; the factor 0.5 scales it.
+    let (red, blue) = (at(&s, 0.25, 0.25), at(&s, 0.25, 0.75));
+    assert!(close(red, Rgb::new(0.5, 0.0, 0.0), 1e-6), "{red:?}");
+    assert!(close(blue, Rgb::new(0.0, 0.0, 0.5), 1e-6), "{blue:?}");
+    assert_eq!(s.textures.images().len(), 1);
+    // A missing image falls back to the factor, with a warning.
+    std::fs::remove_file(dir.path().join("albedo.png")).unwrap();
+    let s = load(&path).unwrap();
+    assert!(matches!(s.materials[0].material, Material::Diffuse { .. }));
+    assert!(s.warnings.iter().any(|w| w.contains("image 0")), "{:?}", s.warnings);
+}

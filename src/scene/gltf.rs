@@ -12,7 +12,8 @@
 //! | `metallicFactor` ≥ 0.5 | [`RoughConductor::from_reflectance`] of `baseColorFactor`, `alpha = roughness²` |
 //! | otherwise (and primitives without material: 0.5 grey) | [`Material::Diffuse`] of `baseColorFactor` |
 //! | `emissiveFactor` × `KHR_materials_emissive_strength` non-black | area emitter (two-sided when `doubleSided`) |
-//! | textures | ignored with a warning |
+//! | `baseColorTexture` (TEXCOORD_0, external or buffer-view PNG/JPEG) of a diffuse material | sRGB image texture times the (average) `baseColorFactor`, sampler wrap and nearest/linear filter |
+//! | other textures | ignored with a warning |
 //!
 //! The first perspective camera node found in the walk becomes the camera:
 //! glTF cameras look down −z with +y up and +x right, Eclat's look down +z
@@ -22,15 +23,20 @@
 //! 1024 × round(1024 / aspectRatio) (1024×768 without an aspect ratio).
 //! Everything else the file lacks is filled in by [`super::obj::finish_scene`].
 
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use super::error::one_line;
 use super::obj::{clamp01, finish_scene, triangles, DEFAULT_RES};
 use super::{AreaEmission, CameraDesc, NamedMaterial, Scene, SceneError, Shape};
 use crate::geometry::TriangleMesh;
-use crate::material::{Dielectric, Material, RoughConductor};
+use crate::material::{Dielectric, Material, RoughConductor, TexturedMaterial};
 use crate::math::{Mat3, Mat4, Vec2, Vec3};
 use crate::spectrum::Rgb;
+use crate::texture::{
+    Encoding, Filter, ImageMap, NamedTexture, Param, TexImage, Texture, Textures, UvMapping, WrapMode,
+};
 
 /// Deepest node hierarchy accepted (guards against cycles).
 const MAX_DEPTH: usize = 256;
@@ -65,7 +71,8 @@ pub fn load_gltf(path: &Path) -> Result<Scene, SceneError> {
     let buffers = gltf::import_buffers(doc, Some(dir), gltf.blob.clone())
         .map_err(|e| err(format!("cannot load buffers: {e}")))?;
 
-    let mut loader = Loader { name: name.clone(), buffers, warnings: Vec::new(), ..Default::default() };
+    let mut loader =
+        Loader { name: name.clone(), buffers, warnings: Vec::new(), dir: dir.to_path_buf(), ..Default::default() };
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(scene) => scene.nodes().collect(),
         None => {
@@ -85,9 +92,14 @@ pub fn load_gltf(path: &Path) -> Result<Scene, SceneError> {
         return Err(err("no triangles in file".into()));
     }
     if loader.textures {
-        loader.warnings.push(format!("{name}: textures are not supported yet; using the material factors"));
+        loader.warnings.push(format!(
+            "{name}: textures other than baseColorTexture are not supported yet; using the material factors"
+        ));
     }
-    Ok(finish_scene(path, loader.shapes, loader.materials, loader.camera, loader.warnings))
+    let store = std::mem::take(&mut loader.texture_store);
+    let mut scene = finish_scene(path, loader.shapes, loader.materials, loader.camera, loader.warnings);
+    scene.textures = store;
+    Ok(scene)
 }
 
 /// Rejects GLB headers that the `gltf` crate would mis-handle (a declared
@@ -123,6 +135,12 @@ struct Loader {
     camera: Option<(CameraDesc, (u32, u32))>,
     textures: bool,
     warnings: Vec<String>,
+    /// Directory of the file (external image URIs are relative to it).
+    dir: PathBuf,
+    /// Base colour textures.
+    texture_store: Textures,
+    /// Decoded images by glTF image index (`None`: failed, warned once).
+    images: HashMap<usize, Option<Arc<TexImage>>>,
 }
 
 impl Loader {
@@ -255,17 +273,24 @@ impl Loader {
             return done;
         }
         let pbr = m.pbr_metallic_roughness();
-        self.textures |= pbr.base_color_texture().is_some()
+        let [r, g, b, _] = pbr.base_color_factor();
+        let base = clamp01(Rgb::new(r, g, b));
+        let transmission = m.transmission().map(|t| t.transmission_factor()).unwrap_or(0.0);
+        let diffuse = transmission < 0.5 && pbr.metallic_factor() < 0.5;
+        let base_tex = match pbr.base_color_texture() {
+            Some(info) if diffuse => self.base_color_texture(&info, base),
+            _ => None,
+        };
+        self.textures |= (pbr.base_color_texture().is_some() && base_tex.is_none())
             || pbr.metallic_roughness_texture().is_some()
             || m.normal_texture().is_some()
             || m.occlusion_texture().is_some()
             || m.emissive_texture().is_some();
-        let [r, g, b, _] = pbr.base_color_factor();
-        let base = clamp01(Rgb::new(r, g, b));
         let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
         let alpha = roughness * roughness;
-        let transmission = m.transmission().map(|t| t.transmission_factor()).unwrap_or(0.0);
-        let material = if transmission >= 0.5 {
+        let material = if let Some(t) = base_tex {
+            Material::Textured(TexturedMaterial::Diffuse { reflectance: Param::Tex(t) })
+        } else if transmission >= 0.5 {
             let eta = m.ior().filter(|n| n.is_finite() && *n > 0.0).unwrap_or(1.5);
             Material::Dielectric(Dielectric::new(eta, alpha, alpha))
         } else if pbr.metallic_factor() >= 0.5 {
@@ -283,6 +308,68 @@ impl Loader {
         let done = (self.materials.len() - 1, emission);
         self.material_map[index] = Some(done);
         done
+    }
+}
+
+impl Loader {
+    /// Adds `baseColorTexture` as a spectrum texture (times the factor's
+    /// average); `None`, with a warning, when it cannot be used.
+    fn base_color_texture(&mut self, info: &gltf::texture::Info, factor: Rgb) -> Option<u32> {
+        let name = self.name.clone();
+        if info.tex_coord() != 0 {
+            self.warnings.push(format!(
+                "{name}: baseColorTexture uses TEXCOORD_{}; only TEXCOORD_0 is supported",
+                info.tex_coord()
+            ));
+            return None;
+        }
+        let tex = info.texture();
+        let source = tex.source();
+        let index = source.index();
+        if !self.images.contains_key(&index) {
+            let decoded = self.decode_image(&source);
+            if let Err(e) = &decoded {
+                self.warnings.push(format!("{name}: image {index}: {e}; using baseColorFactor"));
+            }
+            self.images.insert(index, decoded.ok().map(Arc::new));
+        }
+        let image = self.images.get(&index).cloned().flatten()?;
+        let sampler = tex.sampler();
+        let wrap = match sampler.wrap_s() {
+            gltf::texture::WrappingMode::ClampToEdge => WrapMode::Clamp,
+            _ => WrapMode::Repeat,
+        };
+        let filter = match sampler.mag_filter() {
+            Some(gltf::texture::MagFilter::Nearest) => Filter::Point,
+            _ => Filter::Bilinear,
+        };
+        if (factor.r - factor.g).abs() > 1e-6 || (factor.g - factor.b).abs() > 1e-6 {
+            self.warnings
+                .push(format!("{name}: a coloured baseColorFactor with a baseColorTexture is applied as its average"));
+        }
+        // glTF puts image row 0 at v = 0; pbrt-style lookups at v = 1: flip v.
+        let mapping = UvMapping { su: 1.0, sv: -1.0, du: 0.0, dv: 1.0 };
+        let map = ImageMap { mapping, image, filter, wrap, scale: factor.average(), invert: false };
+        self.texture_store
+            .spectrum
+            .push(NamedTexture { name: format!("baseColor#{index}"), texture: Texture::Image(map) });
+        Some(self.texture_store.spectrum.len() as u32 - 1)
+    }
+
+    /// Decodes a glTF image (external file or buffer view; data URIs are not supported).
+    fn decode_image(&self, image: &gltf::Image) -> Result<TexImage, String> {
+        match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let buffer = self.buffers.get(view.buffer().index()).ok_or("buffer out of range")?;
+                let bytes =
+                    buffer.get(view.offset()..view.offset() + view.length()).ok_or("buffer view out of range")?;
+                TexImage::decode(bytes, Encoding::Srgb, &format!("{}#image{}", self.name, image.index()))
+            }
+            gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => {
+                Err("data-URI images are not supported yet".into())
+            }
+            gltf::image::Source::Uri { uri, .. } => TexImage::read(&self.dir.join(uri), Encoding::Srgb),
+        }
     }
 }
 

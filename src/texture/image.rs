@@ -210,7 +210,20 @@ fn sat(v: f32) -> i64 {
 fn decode_ldr(path: &Path, encoding: Encoding, shown: &str) -> Result<TexImage, String> {
     let bytes =
         std::fs::read(path).map_err(|e| e.to_string().split(" (os error").next().unwrap_or_default().to_string())?;
-    let img = ::image::load_from_memory(&bytes).map_err(|e| e.to_string())?;
+    TexImage::decode(&bytes, encoding, shown)
+}
+
+impl TexImage {
+    /// Decodes an in-memory PNG, TGA or JPEG (format sniffed from the
+    /// bytes); `shown` names it in reports.
+    pub fn decode(bytes: &[u8], encoding: Encoding, shown: &str) -> Result<TexImage, String> {
+        decode_bytes(bytes, encoding, shown)
+    }
+}
+
+/// [`TexImage::decode`].
+fn decode_bytes(bytes: &[u8], encoding: Encoding, shown: &str) -> Result<TexImage, String> {
+    let img = ::image::load_from_memory(bytes).map_err(|e| e.to_string())?;
     let (width, height) = (img.width(), img.height());
     let grey = !img.color().has_color();
     let sixteen = img.color().bytes_per_pixel() / img.color().channel_count().max(1) as u8 >= 2;
