@@ -228,6 +228,9 @@ impl TextureState {
         };
         let scale = p.float("scale", 1.0)? as f32;
         let invert = p.bool("invert", false)?;
+        // Default sRGB for every 8/16-bit format (pbrt-v4 defaults to sRGB only
+        // for `.png` and to linear otherwise, which misreads sRGB JPEGs and
+        // TGAs); EXR and PFM are linear floats whatever the encoding says.
         let (enc_name, encoding) = match p.string_opt("encoding")? {
             None => ("sRGB".to_string(), Encoding::Srgb),
             Some((e, l)) => match Encoding::parse(&e) {
