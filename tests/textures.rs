@@ -448,3 +448,28 @@ fn gltf_base_color_texture() {
     assert!(matches!(s.materials[0].material, Material::Diffuse { .. }));
     assert!(s.warnings.iter().any(|w| w.contains("image 0")), "{:?}", s.warnings);
 }
+
+#[test]
+fn tga_and_jpeg_imagemaps() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut img = image::RgbImage::new(4, 4);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        *p = if y < 2 { image::Rgb([200, 100, 50]) } else { image::Rgb([10, 20, 30 + x as u8]) };
+    }
+    img.save(dir.path().join("a.tga")).unwrap();
+    // A flat grey JPEG decodes (nearly) exactly.
+    image::RgbImage::from_pixel(8, 8, image::Rgb([128, 128, 128])).save(dir.path().join("g.jpg")).unwrap();
+    let w = |file: &str| {
+        format!(
+            "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"{file}\" \"string filter\" \"point\"\n\
+             Material \"diffuse\" \"texture reflectance\" \"t\"\n{QUAD}"
+        )
+    };
+    let s = load_ok(dir.path(), &w("a.tga"));
+    let d = |v: u8| srgb_decode(v as f32 / 255.0);
+    // Top rows (v near 1) and bottom rows (v near 0).
+    assert!(close(at(&s, 0.1, 0.9), Rgb::new(d(200), d(100), d(50)), 1e-6), "{:?}", at(&s, 0.1, 0.9));
+    assert!(close(at(&s, 0.9, 0.1), Rgb::new(d(10), d(20), d(33)), 1e-6), "{:?}", at(&s, 0.9, 0.1));
+    let s = load_ok(dir.path(), &w("g.jpg"));
+    assert!(close(at(&s, 0.5, 0.5), Rgb::splat(d(128)), 0.01), "{:?}", at(&s, 0.5, 0.5));
+}

@@ -210,20 +210,30 @@ fn sat(v: f32) -> i64 {
 fn decode_ldr(path: &Path, encoding: Encoding, shown: &str) -> Result<TexImage, String> {
     let bytes =
         std::fs::read(path).map_err(|e| e.to_string().split(" (os error").next().unwrap_or_default().to_string())?;
-    TexImage::decode(&bytes, encoding, shown)
+    // TGA has no magic number: take the format from the extension.
+    decode_bytes(&bytes, ::image::ImageFormat::from_path(path).ok(), encoding, shown)
 }
 
 impl TexImage {
     /// Decodes an in-memory PNG, TGA or JPEG (format sniffed from the
     /// bytes); `shown` names it in reports.
     pub fn decode(bytes: &[u8], encoding: Encoding, shown: &str) -> Result<TexImage, String> {
-        decode_bytes(bytes, encoding, shown)
+        decode_bytes(bytes, None, encoding, shown)
     }
 }
 
 /// [`TexImage::decode`].
-fn decode_bytes(bytes: &[u8], encoding: Encoding, shown: &str) -> Result<TexImage, String> {
-    let img = ::image::load_from_memory(bytes).map_err(|e| e.to_string())?;
+fn decode_bytes(
+    bytes: &[u8],
+    format: Option<::image::ImageFormat>,
+    encoding: Encoding,
+    shown: &str,
+) -> Result<TexImage, String> {
+    let img = match format {
+        Some(f) => ::image::load_from_memory_with_format(bytes, f),
+        None => ::image::load_from_memory(bytes),
+    }
+    .map_err(|e| e.to_string())?;
     let (width, height) = (img.width(), img.height());
     let grey = !img.color().has_color();
     let sixteen = img.color().bytes_per_pixel() / img.color().channel_count().max(1) as u8 >= 2;
