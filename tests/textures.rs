@@ -472,4 +472,14 @@ fn tga_and_jpeg_imagemaps() {
     assert!(close(at(&s, 0.9, 0.1), Rgb::new(d(10), d(20), d(33)), 1e-6), "{:?}", at(&s, 0.9, 0.1));
     let s = load_ok(dir.path(), &w("g.jpg"));
     assert!(close(at(&s, 0.5, 0.5), Rgb::splat(d(128)), 0.01), "{:?}", at(&s, 0.5, 0.5));
+    // Grey (one channel) and 16-bit PNGs.
+    image::GrayImage::from_pixel(2, 2, image::Luma([64])).save(dir.path().join("l.png")).unwrap();
+    let s = load_ok(dir.path(), &w("l.png"));
+    assert!(close(at(&s, 0.5, 0.5), Rgb::splat(d(64)), 1e-6));
+    let deep: image::ImageBuffer<image::Rgb<u16>, Vec<u16>> =
+        image::ImageBuffer::from_pixel(2, 2, image::Rgb([65535, 32768, 0]));
+    deep.save(dir.path().join("d.png")).unwrap();
+    let s = load_ok(dir.path(), &w("d.png"));
+    let want = Rgb::new(1.0, srgb_decode(32768.0 / 65535.0), 0.0);
+    assert!(close(at(&s, 0.5, 0.5), want, 1e-6), "{:?}", at(&s, 0.5, 0.5));
 }
