@@ -68,6 +68,7 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
         integrator: IntegratorSettings { max_depth, ..Default::default() },
         lights: vec![],
         warnings: vec![],
+        textures: Default::default(),
     }
 }
 

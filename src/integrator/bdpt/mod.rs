@@ -149,12 +149,24 @@ impl BdptIntegrator {
         // product of refractions as in the path tracer.
         let beta0 = beta.max_component();
         let mut eta_scale = 1.0f32;
+        let mut skips = 0u32;
         if max_bounces == 0 {
             return;
         }
         loop {
             rays.closest += 1;
             let Some(hit) = world.intersect(&ray, f32::INFINITY) else { break };
+            let bsdf_here = world.bsdf(&hit, -ray.d);
+            if bsdf_here.is_null() {
+                // An `interface` surface: the ray continues unchanged (the
+                // densities from the previous vertex still apply).
+                skips += 1;
+                if skips > 256 {
+                    break;
+                }
+                ray = Ray::new(offset_ray_origin(hit.p, hit.ng, ray.d), ray.d);
+                continue;
+            }
             let prev = *path.last().expect("subpath has a first vertex");
             let mut v = Vertex {
                 kind: Kind::Surface,
@@ -166,7 +178,7 @@ impl BdptIntegrator {
                 pdf_rev: 0.0,
                 delta: false,
                 delta_light: false,
-                bsdf: world.bsdf(&hit),
+                bsdf: bsdf_here,
                 light: hit.light,
             };
             v.pdf_fwd = prev.convert_density(pdf_fwd, &v);
@@ -275,7 +287,7 @@ impl BdptIntegrator {
         }
         let (ray, t_max) = spawn_ray_to(qs.p, qs.ng, sampled.p, glam::Vec3::ZERO);
         rays.shadow += 1;
-        if world.occluded(&ray, t_max) {
+        if world.shadow_blocked(&ray, t_max) {
             return None;
         }
         sampled.pdf_fwd = 0.0;
@@ -321,7 +333,7 @@ impl BdptIntegrator {
             }
             let (ray, t_max) = spawn_ray_to(pt.p, pt.ng, ls.p, ls.n);
             rays.shadow += 1;
-            if world.occluded(&ray, t_max) {
+            if world.shadow_blocked(&ray, t_max) {
                 return Rgb::ZERO;
             }
             sampled = Some(v);
@@ -347,7 +359,7 @@ impl BdptIntegrator {
             }
             let (ray, t_max) = spawn_ray_to(pt.p, pt.ng, qs.p, qs.ng);
             rays.shadow += 1;
-            if world.occluded(&ray, t_max) {
+            if world.shadow_blocked(&ray, t_max) {
                 return Rgb::ZERO;
             }
             c
