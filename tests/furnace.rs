@@ -90,12 +90,21 @@ fn mirror_reflects_emitter_scaled_by_reflectance() {
             NamedMaterial { name: "black".into(), material: Material::Diffuse { reflectance: Rgb::ZERO } },
         ];
         scene.shapes = vec![
-            Shape { mesh: quad(2.0, 10.0, true), material: 0, emission: None, origin: "mirror".into() },
+            Shape {
+                mesh: quad(2.0, 10.0, true),
+                material: 0,
+                emission: None,
+                origin: "mirror".into(),
+                surface: eclat::scene::Surface::Mesh,
+                alpha: 1.0,
+            },
             Shape {
                 mesh: quad(-2.0, 100.0, false),
                 material: 1,
                 emission: Some(AreaEmission { radiance: Rgb::new(3.0, 2.0, 1.0), two_sided: false }),
                 origin: "light".into(),
+                surface: eclat::scene::Surface::Mesh,
+                alpha: 1.0,
             },
         ];
         scene.camera.fov_degrees = 40.0;

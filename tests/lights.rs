@@ -41,7 +41,14 @@ fn plane_scene(eye: Vec3, target: Vec3, res: u32, spp: u32, lights: Vec<LightDes
         ..Default::default()
     };
     Scene {
-        shapes: vec![Shape { mesh, material: 0, emission: None, origin: "plane".into() }],
+        shapes: vec![Shape {
+            mesh,
+            material: 0,
+            emission: None,
+            origin: "plane".into(),
+            surface: eclat::scene::Surface::Mesh,
+            alpha: 1.0,
+        }],
         materials: vec![NamedMaterial {
             name: "plane".into(),
             material: Material::Diffuse { reflectance: Rgb::splat(RHO) },

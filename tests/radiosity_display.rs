@@ -29,7 +29,14 @@ fn quad_scene(facing: bool, emission: Option<AreaEmission>) -> Scene {
     ];
     let mesh = TriangleMesh { positions, indices, ..Default::default() };
     Scene {
-        shapes: vec![Shape { mesh, material: 0, emission, origin: "quad".into() }],
+        shapes: vec![Shape {
+            mesh,
+            material: 0,
+            emission,
+            origin: "quad".into(),
+            surface: eclat::scene::Surface::Mesh,
+            alpha: 1.0,
+        }],
         materials: vec![NamedMaterial {
             name: "grey".into(),
             material: Material::Diffuse { reflectance: Rgb::splat(0.5) },
@@ -46,6 +53,8 @@ fn quad_scene(facing: bool, emission: Option<AreaEmission>) -> Scene {
         integrator: IntegratorSettings::default(),
         lights: vec![],
         warnings: vec![],
+        objects: vec![],
+        instances: vec![],
     }
 }
 

@@ -82,6 +82,9 @@ impl Ref {
         let (min, max) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
         Ref { lo: min.extend(encode(id)), hi: max.extend(0.0) }
     }
+    fn from_box(b: &Aabb, id: u32) -> Ref {
+        Ref { lo: b.min.extend(encode(id)), hi: b.max.extend(0.0) }
+    }
     #[inline(always)]
     fn id(&self) -> u32 {
         decode(self.lo.w)
@@ -172,11 +175,27 @@ fn bin_count(n: usize) -> usize {
 pub(super) fn build(triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, Aabb) {
     let valid = |(i, t): (usize, &[Vec3; 3])| t.iter().all(|v| v.is_finite()).then(|| Ref::new(t, i as u32));
     // Small inputs stay on the calling thread (waking the pool costs more).
-    let mut refs: Vec<Ref> = if triangles.len() >= PAR_SPLIT {
+    let refs: Vec<Ref> = if triangles.len() >= PAR_SPLIT {
         triangles.par_iter().enumerate().filter_map(valid).collect()
     } else {
         triangles.iter().enumerate().filter_map(valid).collect()
     };
+    build_refs(refs)
+}
+
+/// Builds a tree over boxes (any primitive type); boxes that are empty or
+/// not finite are skipped. Same output as [`build`].
+pub(super) fn build_boxes(boxes: &[Aabb]) -> (Vec<Node>, Vec<u32>, Aabb) {
+    let refs = boxes
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all())
+        .map(|(i, b)| Ref::from_box(b, i as u32))
+        .collect();
+    build_refs(refs)
+}
+
+fn build_refs(mut refs: Vec<Ref>) -> (Vec<Node>, Vec<u32>, Aabb) {
     if refs.is_empty() {
         return (Vec::new(), Vec::new(), Aabb::EMPTY);
     }

@@ -21,12 +21,15 @@
 //!   [`Bvh::intersect`] and [`Bvh::occluded`] give exactly the answers of a
 //!   brute-force loop over that test.
 
+mod boxes;
 mod build;
 mod pair;
 #[cfg(test)]
 mod tests;
 
 use std::fmt;
+
+pub use boxes::BoxBvh;
 
 use crate::geometry::intersect::WatertightRay;
 use crate::geometry::{Aabb, Ray};
@@ -214,10 +217,43 @@ impl Bvh {
             return None;
         }
         let wr = WatertightRay::new(ray);
+        let all = |_: &Hit| true;
         match wr.kz {
-            0 => self.closest::<0>(&wr, ray, t_max),
-            1 => self.closest::<1>(&wr, ray, t_max),
-            _ => self.closest::<2>(&wr, ray, t_max),
+            0 => self.closest::<0, _>(&wr, ray, t_max, all),
+            1 => self.closest::<1, _>(&wr, ray, t_max, all),
+            _ => self.closest::<2, _>(&wr, ray, t_max, all),
+        }
+    }
+
+    /// Closest hit with `t` in `(0, t_max)` among the candidate hits that
+    /// `accept` keeps (an alpha test: `accept` sees each candidate's `t`,
+    /// barycentrics and `prim`, and returns false to let the ray pass).
+    /// Slower than [`Bvh::intersect`]; use it only for non-opaque geometry.
+    #[inline]
+    pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let wr = WatertightRay::new(ray);
+        match wr.kz {
+            0 => self.closest::<0, _>(&wr, ray, t_max, accept),
+            1 => self.closest::<1, _>(&wr, ray, t_max, accept),
+            _ => self.closest::<2, _>(&wr, ray, t_max, accept),
+        }
+    }
+
+    /// True when some candidate hit with `t` in `(0, t_max)` is kept by
+    /// `accept` (see [`Bvh::intersect_filtered`]).
+    #[inline]
+    pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> bool {
+        if self.tris.is_empty() {
+            return false;
+        }
+        let wr = WatertightRay::new(ray);
+        match wr.kz {
+            0 => self.any::<0, _>(&wr, ray, t_max, accept),
+            1 => self.any::<1, _>(&wr, ray, t_max, accept),
+            _ => self.any::<2, _>(&wr, ray, t_max, accept),
         }
     }
 
@@ -229,10 +265,11 @@ impl Bvh {
             return false;
         }
         let wr = WatertightRay::new(ray);
+        let all = |_: &Hit| true;
         match wr.kz {
-            0 => self.any::<0>(&wr, ray, t_max),
-            1 => self.any::<1>(&wr, ray, t_max),
-            _ => self.any::<2>(&wr, ray, t_max),
+            0 => self.any::<0, _>(&wr, ray, t_max, all),
+            1 => self.any::<1, _>(&wr, ray, t_max, all),
+            _ => self.any::<2, _>(&wr, ray, t_max, all),
         }
     }
 
@@ -269,16 +306,24 @@ impl Bvh {
 
     /// Closest-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn closest<const K: usize>(&self, wr: &WatertightRay, ray: &Ray, t_max: f32) -> Option<Hit> {
+    fn closest<const K: usize, F: FnMut(&Hit) -> bool>(
+        &self,
+        wr: &WatertightRay,
+        ray: &Ray,
+        t_max: f32,
+        mut accept: F,
+    ) -> Option<Hit> {
         let rb = RayBoxes::new(ray);
         let mut best_t = t_max;
         let mut best: Option<(usize, f32, f32)> = None;
-        let leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
+        let mut leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
             let first = c.index as usize;
             for (j, tri) in self.tris[first..first + c.count as usize].iter().enumerate() {
                 if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, tri[0], tri[1], tri[2]) {
-                    *best_t = t;
-                    *best = Some((first + j, b1, b2));
+                    if accept(&Hit { t, b1, b2, prim: self.prims[first + j] }) {
+                        *best_t = t;
+                        *best = Some((first + j, b1, b2));
+                    }
                 }
             }
         };
@@ -334,12 +379,19 @@ impl Bvh {
 
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn any<const K: usize>(&self, wr: &WatertightRay, ray: &Ray, t_max: f32) -> bool {
-        let leaf = |c: pair::ChildRef| {
+    fn any<const K: usize, F: FnMut(&Hit) -> bool>(
+        &self,
+        wr: &WatertightRay,
+        ray: &Ray,
+        t_max: f32,
+        mut accept: F,
+    ) -> bool {
+        let mut leaf = |c: pair::ChildRef| {
             let first = c.index as usize;
-            self.tris[first..first + c.count as usize]
-                .iter()
-                .any(|tri| wr.hit::<K>(t_max, tri[0], tri[1], tri[2]).is_some())
+            self.tris[first..first + c.count as usize].iter().enumerate().any(|(j, tri)| {
+                wr.hit::<K>(t_max, tri[0], tri[1], tri[2])
+                    .is_some_and(|(t, b1, b2)| accept(&Hit { t, b1, b2, prim: self.prims[first + j] }))
+            })
         };
         if let Some(root) = self.root_leaf {
             return leaf(root);

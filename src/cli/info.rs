@@ -9,7 +9,7 @@ use clap::Args;
 use eclat::geometry::TriangleMesh;
 use eclat::light::LightSet;
 use eclat::math::Vec3;
-use eclat::scene::Scene;
+use eclat::scene::{Scene, Shape, Surface};
 
 /// Arguments of `eclat info`.
 #[derive(Args, Debug)]
@@ -51,6 +51,18 @@ struct Summary {
     power: f32,
     camera_position: Vec3,
     memory: usize,
+    /// Triangles of all object definitions (stored once).
+    object_triangles: usize,
+    /// Mesh bytes of all object definitions (stored once, shared by instances).
+    object_memory: usize,
+}
+
+/// `"mesh"`, or the analytic shape's pbrt name.
+fn surface_name(s: &Shape) -> &'static str {
+    match &s.surface {
+        Surface::Mesh => "mesh",
+        Surface::Analytic(q) => q.kind.name(),
+    }
 }
 
 fn summarise(scene: &Scene) -> Summary {
@@ -73,7 +85,10 @@ fn summarise(scene: &Scene) -> Summary {
     let power = LightSet::from_scene(scene).0.total_power().max(0.0);
     let camera_position = scene.camera.world_from_camera.transform_point3(Vec3::ZERO);
     let memory = scene.shapes.iter().map(|s| mesh_bytes(&s.mesh)).sum();
-    Summary { materials_by_type, other_lights, lights, power, camera_position, memory }
+    let object_shapes = || scene.objects.iter().flat_map(|o| o.shapes.iter());
+    let object_triangles = object_shapes().map(|s| s.mesh.len()).sum();
+    let object_memory = object_shapes().map(|s| mesh_bytes(&s.mesh)).sum();
+    Summary { materials_by_type, other_lights, lights, power, camera_position, memory, object_triangles, object_memory }
 }
 
 fn material_name(scene: &Scene, i: usize) -> String {
@@ -93,6 +108,8 @@ fn print_json(scene: &Scene, name: &str, s: &Summary) {
                 "vertices": sh.mesh.positions.len(),
                 "material": material_name(scene, sh.material),
                 "emissive": sh.emission.is_some(),
+                "surface": surface_name(sh),
+                "alpha": sh.alpha,
             })
         })
         .collect();
@@ -102,6 +119,15 @@ fn print_json(scene: &Scene, name: &str, s: &Summary) {
         "shapes": scene.shapes.len(),
         "triangles": scene.triangle_count(),
         "per_shape": shapes,
+        "objects": scene.objects.iter().map(|o| serde_json::json!({
+            "name": o.name,
+            "shapes": o.shapes.len(),
+            "triangles": o.shapes.iter().map(|s| s.mesh.len()).sum::<usize>(),
+        })).collect::<Vec<_>>(),
+        "instances": scene.instances.len(),
+        "object_triangles": s.object_triangles,
+        "instanced_triangles": scene.instanced_triangle_count(),
+        "object_mesh_memory_bytes": s.object_memory,
         "materials": scene.materials.len(),
         "materials_by_type": s.materials_by_type,
         "area_lights": { "count": s.lights, "total_power": s.power },
@@ -133,11 +159,25 @@ fn print_text(scene: &Scene, name: &str, s: &Summary) {
     println!("shapes: {} ({} triangles)", scene.shapes.len(), scene.triangle_count());
     for (i, sh) in scene.shapes.iter().enumerate() {
         let light = if sh.emission.is_some() { ", emissive" } else { "" };
+        let kind = match surface_name(sh) {
+            "mesh" => String::new(),
+            k => format!(" ({k})"),
+        };
         println!(
-            "  {i:>4}  {:>9} triangles  {:<16} {}{light}",
+            "  {i:>4}  {:>9} triangles  {:<16} {}{kind}{light}",
             sh.mesh.len(),
             material_name(scene, sh.material),
             sh.origin
+        );
+    }
+    if !scene.objects.is_empty() || !scene.instances.is_empty() {
+        println!(
+            "objects: {} ({} triangles, {} stored once); instances: {} ({} instanced triangles)",
+            scene.objects.len(),
+            s.object_triangles,
+            human(s.object_memory),
+            scene.instances.len(),
+            scene.instanced_triangle_count()
         );
     }
     let by_type: Vec<String> = s.materials_by_type.iter().map(|(t, n)| format!("{t} {n}")).collect();

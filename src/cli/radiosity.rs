@@ -167,7 +167,9 @@ fn solver_of(s: SolverArg) -> Solver {
 /// Runs `eclat radiosity`.
 pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
     let t_start = Instant::now();
-    let (mut scene, name) = load_scene(a.scene.as_deref())?;
+    let (scene, name) = load_scene(a.scene.as_deref())?;
+    // Radiosity meshes world-space triangles: instances become copies.
+    let mut scene = if scene.instances.is_empty() { scene } else { scene.flatten_instances() };
     if let Some((w, h)) = a.resolution {
         scene.film.xresolution = w;
         scene.film.yresolution = h;

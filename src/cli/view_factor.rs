@@ -67,6 +67,8 @@ pub fn shape_factors(
 /// Runs `eclat view-factor`.
 pub fn run(a: ViewFactorArgs) -> Result<(), Failure> {
     let (scene, _name) = load_scene(Some(&a.scene))?;
+    // Shape numbers count instanced copies after the scene's own shapes.
+    let scene = if scene.instances.is_empty() { scene } else { scene.flatten_instances() };
     let n_shapes = scene.shapes.len();
     let shapes: Vec<usize> = a.shapes.clone().unwrap_or_else(|| (0..n_shapes).collect());
     if let Some(&bad) = shapes.iter().find(|&&s| s >= n_shapes) {

@@ -2,8 +2,10 @@
 
 pub mod intersect;
 mod mesh;
+pub mod quadric;
 pub use intersect::*;
 pub use mesh::TriangleMesh;
+pub use quadric::{Quadric, QuadricHit, QuadricKind};
 
 use crate::math::Vec3;
 
@@ -36,6 +38,13 @@ pub struct Aabb {
     pub min: Vec3,
     /// Upper corner.
     pub max: Vec3,
+}
+
+impl Default for Aabb {
+    /// The empty box.
+    fn default() -> Self {
+        Aabb::EMPTY
+    }
 }
 
 impl Aabb {

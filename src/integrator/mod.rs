@@ -4,13 +4,14 @@
 //! path made before reaching the eye — the terms of the Neumann series
 //! `L = Le + R Le + R² Le + …` — into caller-provided layers.
 
+mod blas;
 mod direct;
 mod path;
 mod world;
 
 pub use direct::DirectIntegrator;
 pub use path::PathIntegrator;
-pub use world::{SurfaceHit, World};
+pub use world::{alpha_hash, SurfaceHit, World};
 
 use crate::geometry::Ray;
 use crate::sampler::SampleStream;

@@ -1,25 +1,58 @@
-//! The render-time view of a scene: BVH, triangle lookup and lights together.
+//! The render-time view of a scene: acceleration structures, hit lookup and
+//! lights together.
+//!
+//! Geometry is a two-level structure. The scene's own shapes form the
+//! top-level [`Blas`] (opaque triangles on the fast path, non-opaque
+//! triangles and analytic shapes in their own structures). Each instanced
+//! object gets one [`Blas`] in object space, built once and shared by all
+//! its instances; a [`BoxBvh`] over the instances' world boxes finds the
+//! candidates, and rays are mapped into object space per instance (the ray
+//! parameter `t` is unchanged by the affine map, so hits compare directly).
 
-use crate::accel::Bvh;
-use crate::geometry::Ray;
+use super::blas::{Blas, PrimHit};
+use crate::accel::BoxBvh;
+use crate::geometry::{Aabb, Ray};
 use crate::light::LightSet;
 use crate::material::Bsdf;
-use crate::math::{Vec2, Vec3};
-use crate::scene::Scene;
+use crate::math::{Mat3, Mat4, Vec2, Vec3};
+use crate::scene::{Scene, Shape};
 use crate::spectrum::Rgb;
+
+/// One placed instance, with its transforms precomputed.
+#[derive(Clone, Copy, Debug)]
+struct Placement {
+    object: u32,
+    world_from_object: Mat4,
+    object_from_world: Mat4,
+    /// Inverse transpose of the linear part (normals).
+    normal: Mat3,
+    /// Sign of the determinant (a mirroring placement flips triangle winding).
+    det_sign: f32,
+}
 
 /// Geometry and lights prepared for ray queries; shared read-only by all threads.
 #[derive(Debug)]
 pub struct World<'a> {
     /// The scene this was built from.
     pub scene: &'a Scene,
-    /// Acceleration structure over every triangle (shape-major order).
-    pub bvh: Bvh,
-    /// For each global triangle: (shape index, triangle index in shape).
-    prims: Vec<(u32, u32)>,
-    /// For each global triangle: its light index, or `u32::MAX`.
+    /// The scene's own shapes.
+    top: Blas,
+    /// All shapes by global shape id: the scene's shapes, then each
+    /// object's shapes in object order.
+    shapes: Vec<&'a Shape>,
+    /// For each scene shape: index of its first triangle in shape-major order.
+    tri_offset: Vec<u32>,
+    /// For each triangle of the scene's shapes (shape-major): light index or `u32::MAX`.
     prim_light: Vec<u32>,
-    /// All lights: area triangles, point, spot, distant and environment lights.
+    /// One BLAS per object.
+    objects: Vec<Blas>,
+    /// Instances that have geometry and an invertible placement.
+    placements: Vec<Placement>,
+    /// Index into [`Scene::instances`] of each placement.
+    placement_ids: Vec<u32>,
+    /// Top level over `placements`.
+    tlas: BoxBvh,
+    /// All lights: area triangles and shapes, point, spot, distant and environment lights.
     pub lights: LightSet,
     /// BSDF of each material (no textures yet).
     bsdfs: Vec<Bsdf>,
@@ -37,88 +70,246 @@ pub struct SurfaceHit {
     /// Unit shading normal (on the same side as `ng`).
     pub ns: Vec3,
     /// Surface (texture) coordinates: interpolated mesh uvs, or pbrt's
-    /// per-triangle default `(0,0), (1,0), (1,1)` when the mesh has none.
+    /// per-triangle default `(0,0), (1,0), (1,1)` when the mesh has none;
+    /// pbrt's `(u, v)` parameterisation on analytic shapes.
     pub uv: Vec2,
-    /// Global triangle index.
+    /// Global triangle index (shape-major over [`Scene::shapes`]), or
+    /// `u32::MAX` for analytic shapes and instanced geometry.
     pub prim: u32,
-    /// Light index of the triangle or `u32::MAX`.
+    /// Light index of the surface or `u32::MAX`.
     pub light: u32,
-    /// Shape index.
+    /// Shape id: an index into [`Scene::shapes`], or for instanced geometry
+    /// `scene.shapes.len()` plus the position of the shape among all
+    /// objects' shapes (see [`World::shape`]).
     pub shape: u32,
+    /// Index into [`Scene::instances`], or `u32::MAX`.
+    pub instance: u32,
+}
+
+/// pbrt-v4's `HashFloat(r.o, r.d)`: a deterministic value in `[0, 1)` per
+/// ray, compared against fractional alpha.
+#[inline]
+pub fn alpha_hash(ray: &Ray) -> f32 {
+    let mut h: u64 = 0x9e37_79b9_7f4a_7c15;
+    for v in [ray.o.x, ray.o.y, ray.o.z, ray.d.x, ray.d.y, ray.d.z] {
+        h ^= v.to_bits() as u64;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+    }
+    h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    h ^= h >> 33;
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
 impl<'a> World<'a> {
-    /// Builds the BVH and light set for `scene`.
+    /// Builds the acceleration structures and light set for `scene`.
     pub fn new(scene: &'a Scene) -> World<'a> {
-        let mut tris = Vec::with_capacity(scene.triangle_count());
-        let mut prims = Vec::with_capacity(scene.triangle_count());
-        for (si, shape) in scene.shapes.iter().enumerate() {
-            for ti in 0..shape.mesh.len() {
-                tris.push(shape.mesh.triangle(ti));
-                prims.push((si as u32, ti as u32));
-            }
+        let mut shapes: Vec<&Shape> = scene.shapes.iter().collect();
+        let top = Blas::new(scene.shapes.iter().enumerate().map(|(i, s)| (i as u32, s)));
+        let mut objects = Vec::with_capacity(scene.objects.len());
+        for obj in &scene.objects {
+            let first = shapes.len() as u32;
+            shapes.extend(obj.shapes.iter());
+            objects.push(Blas::new(obj.shapes.iter().enumerate().map(|(k, s)| (first + k as u32, s))));
         }
-        let bvh = Bvh::build(&tris);
+        let mut placements = Vec::new();
+        let mut boxes = Vec::new();
+        for (k, inst) in scene.instances.iter().enumerate() {
+            let Some(blas) = objects.get(inst.object) else { continue };
+            let m = inst.world_from_object;
+            let det = m.determinant();
+            if blas.is_empty() || !(det != 0.0 && det.is_finite()) {
+                continue;
+            }
+            let inv = m.inverse();
+            let b = blas.bounds();
+            let mut wb = Aabb::EMPTY;
+            for c in 0..8 {
+                let corner = Vec3::new(
+                    if c & 1 == 0 { b.min.x } else { b.max.x },
+                    if c & 2 == 0 { b.min.y } else { b.max.y },
+                    if c & 4 == 0 { b.min.z } else { b.max.z },
+                );
+                wb.grow(m.transform_point3(corner));
+            }
+            // Pad for the rounding of the transform.
+            let pad = 1e-6 * wb.min.abs().max(wb.max.abs()).max_element() + 1e-7 * wb.diagonal().length();
+            boxes.push(Aabb { min: wb.min - Vec3::splat(pad), max: wb.max + Vec3::splat(pad) });
+            placements.push((
+                k as u32,
+                Placement {
+                    object: inst.object as u32,
+                    world_from_object: m,
+                    object_from_world: inv,
+                    normal: Mat3::from_mat4(inv).transpose(),
+                    det_sign: det.signum(),
+                },
+            ));
+        }
+        let tlas = BoxBvh::build(&boxes);
+        let mut tri_offset = Vec::with_capacity(scene.shapes.len());
+        let mut acc = 0u32;
+        for s in &scene.shapes {
+            tri_offset.push(acc);
+            acc += s.mesh.len() as u32;
+        }
         let (lights, prim_light) = LightSet::from_scene(scene);
         let bsdfs = scene.materials.iter().map(|m| m.material.bsdf()).collect();
-        World { scene, bvh, prims, prim_light, lights, bsdfs }
+        let (placement_ids, placements): (Vec<u32>, Vec<Placement>) = placements.into_iter().unzip();
+        World { scene, top, shapes, tri_offset, prim_light, objects, placements, placement_ids, tlas, lights, bsdfs }
+    }
+
+    /// Shape by global shape id (see [`SurfaceHit::shape`]).
+    #[inline]
+    pub fn shape(&self, id: u32) -> &Shape {
+        self.shapes[id as usize]
+    }
+
+    /// Number of instanced objects' BLASes and bytes held by all acceleration
+    /// structures (top level, objects, instance table).
+    pub fn accel_memory_bytes(&self) -> usize {
+        self.top.memory_bytes()
+            + self.objects.iter().map(Blas::memory_bytes).sum::<usize>()
+            + self.tlas.memory_bytes()
+            + self.placements.len() * std::mem::size_of::<Placement>()
+    }
+
+    /// The alpha hook: false when `ray` passes through candidate `hit` of a
+    /// non-opaque shape. Constant alpha only for now: 0 is invisible, values
+    /// in `(0, 1)` are compared with [`alpha_hash`] (pbrt-v4). A texture
+    /// test can use `self.hit_uv(hit)`.
+    #[inline]
+    fn alpha_passes(&self, hit: &PrimHit, ray: &Ray) -> bool {
+        let shape = match *hit {
+            PrimHit::Tri { shape, .. } | PrimHit::Quad { shape, .. } => shape,
+        };
+        let a = self.shapes[shape as usize].alpha;
+        if a >= 1.0 {
+            true
+        } else if a <= 0.0 || a.is_nan() {
+            false
+        } else {
+            alpha_hash(ray) <= a
+        }
+    }
+
+    /// Surface coordinates of a candidate hit (for alpha textures).
+    #[allow(dead_code)]
+    fn hit_uv(&self, hit: &PrimHit) -> Vec2 {
+        match *hit {
+            PrimHit::Quad { hit, .. } => hit.uv,
+            PrimHit::Tri { shape, tri, b1, b2 } => tri_uv(self.shapes[shape as usize], tri, b1, b2),
+        }
     }
 
     /// Closest intersection along `ray` with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceHit> {
-        let hit = self.bvh.intersect(ray, t_max)?;
-        let (si, ti) = self.prims[hit.prim as usize];
-        let shape = &self.scene.shapes[si as usize];
-        let mesh = &shape.mesh;
-        let [ia, ib, ic] = mesh.indices[ti as usize];
-        let (a, b, c) = (mesh.positions[ia as usize], mesh.positions[ib as usize], mesh.positions[ic as usize]);
-        let b0 = 1.0 - hit.b1 - hit.b2;
-        let p = a * b0 + b * hit.b1 + c * hit.b2;
-        let mut ng = (b - a).cross(c - a).normalize_or_zero();
-        let ns = if mesh.normals.is_empty() {
-            ng
-        } else {
-            let n = mesh.normals[ia as usize] * b0
-                + mesh.normals[ib as usize] * hit.b1
-                + mesh.normals[ic as usize] * hit.b2;
-            let n = n.normalize_or_zero();
-            if n.dot(ng) < 0.0 {
-                ng = -ng;
-            }
-            if n == Vec3::ZERO {
-                ng
-            } else {
-                n
-            }
-        };
-        let uv = if mesh.uvs.is_empty() {
-            Vec2::new(hit.b1 + hit.b2, hit.b2)
-        } else {
-            mesh.uvs[ia as usize] * b0 + mesh.uvs[ib as usize] * hit.b1 + mesh.uvs[ic as usize] * hit.b2
-        };
-        Some(SurfaceHit {
-            p,
-            t: hit.t,
-            ng,
-            ns,
-            uv,
-            prim: hit.prim,
-            light: self.prim_light[hit.prim as usize],
-            shape: si,
-        })
+        let alpha = |h: &PrimHit, r: &Ray| self.alpha_passes(h, r);
+        let mut best = self.top.closest(ray, t_max, &alpha).map(|(t, h)| (t, h, u32::MAX));
+        if !self.tlas.is_empty() {
+            let t0 = best.map_or(t_max, |b| b.0);
+            self.tlas.closest(ray, t0, |i, tm| {
+                let pl = &self.placements[i as usize];
+                let r = Ray::new(
+                    pl.object_from_world.transform_point3(ray.o),
+                    pl.object_from_world.transform_vector3(ray.d),
+                );
+                let (t, h) = self.objects[pl.object as usize].closest(&r, tm, &alpha)?;
+                best = Some((t, h, i));
+                Some(t)
+            });
+        }
+        let (t, h, placement) = best?;
+        Some(self.surface_hit(t, h, placement))
     }
 
     /// True when something blocks `ray` within `(0, t_max)`.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        self.bvh.occluded(ray, t_max)
+        let alpha = |h: &PrimHit, r: &Ray| self.alpha_passes(h, r);
+        if self.top.any(ray, t_max, &alpha) {
+            return true;
+        }
+        !self.tlas.is_empty()
+            && self.tlas.any(ray, t_max, |i| {
+                let pl = &self.placements[i as usize];
+                let r = Ray::new(
+                    pl.object_from_world.transform_point3(ray.o),
+                    pl.object_from_world.transform_vector3(ray.d),
+                );
+                self.objects[pl.object as usize].any(&r, t_max, &alpha)
+            })
+    }
+
+    /// Full hit record from a candidate (`placement` = `u32::MAX` for the
+    /// scene's own shapes).
+    fn surface_hit(&self, t: f32, h: PrimHit, placement: u32) -> SurfaceHit {
+        let pl = self.placements.get(placement as usize);
+        let instance = pl.map_or(u32::MAX, |_| self.placement_ids[placement as usize]);
+        match h {
+            PrimHit::Quad { shape, hit } => {
+                let (p, n) = match pl {
+                    None => (hit.p, hit.n),
+                    Some(pl) => (pl.world_from_object.transform_point3(hit.p), (pl.normal * hit.n).normalize_or_zero()),
+                };
+                let light = if pl.is_none() { self.lights.shape_light(shape as usize) } else { u32::MAX };
+                SurfaceHit { p, t, ng: n, ns: n, uv: hit.uv, prim: u32::MAX, light, shape, instance }
+            }
+            PrimHit::Tri { shape, tri, b1, b2 } => {
+                let s = self.shapes[shape as usize];
+                let mesh = &s.mesh;
+                let [ia, ib, ic] = mesh.indices[tri as usize];
+                let (mut a, mut b, mut c) =
+                    (mesh.positions[ia as usize], mesh.positions[ib as usize], mesh.positions[ic as usize]);
+                if let Some(pl) = pl {
+                    a = pl.world_from_object.transform_point3(a);
+                    b = pl.world_from_object.transform_point3(b);
+                    c = pl.world_from_object.transform_point3(c);
+                }
+                let b0 = 1.0 - b1 - b2;
+                let p = a * b0 + b * b1 + c * b2;
+                let mut ng = (b - a).cross(c - a).normalize_or_zero();
+                if let Some(pl) = pl {
+                    ng *= pl.det_sign;
+                }
+                let ns = if mesh.normals.is_empty() {
+                    ng
+                } else {
+                    let n = mesh.normals[ia as usize] * b0
+                        + mesh.normals[ib as usize] * b1
+                        + mesh.normals[ic as usize] * b2;
+                    let n = match pl {
+                        None => n,
+                        Some(pl) => pl.normal * n,
+                    };
+                    let n = n.normalize_or_zero();
+                    if n.dot(ng) < 0.0 {
+                        ng = -ng;
+                    }
+                    if n == Vec3::ZERO {
+                        ng
+                    } else {
+                        n
+                    }
+                };
+                let uv = tri_uv(s, tri, b1, b2);
+                let (prim, light) = match pl {
+                    None => {
+                        let g = self.tri_offset[shape as usize] + tri;
+                        (g, self.prim_light[g as usize])
+                    }
+                    Some(_) => (u32::MAX, u32::MAX),
+                };
+                SurfaceHit { p, t, ng, ns, uv, prim, light, shape, instance }
+            }
+        }
     }
 
     /// BSDF at a hit.
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit) -> Bsdf {
-        self.bsdfs[self.scene.shapes[hit.shape as usize].material]
+        self.bsdfs[self.shapes[hit.shape as usize].material]
     }
 
     /// Radiance emitted at `hit` toward direction `w` (pointing away).
@@ -127,7 +318,18 @@ impl<'a> World<'a> {
         if hit.light == u32::MAX {
             Rgb::ZERO
         } else {
-            self.lights.get(hit.light).radiance_toward(w)
+            self.lights.emitted(hit.light, hit.ng, w)
         }
     }
+}
+
+/// Interpolated uv of triangle `tri` of `s` (pbrt's default per-triangle uvs without mesh uvs).
+#[inline]
+fn tri_uv(s: &Shape, tri: u32, b1: f32, b2: f32) -> Vec2 {
+    let mesh = &s.mesh;
+    if mesh.uvs.is_empty() {
+        return Vec2::new(b1 + b2, b2);
+    }
+    let [ia, ib, ic] = mesh.indices[tri as usize];
+    mesh.uvs[ia as usize] * (1.0 - b1 - b2) + mesh.uvs[ib as usize] * b1 + mesh.uvs[ic as usize] * b2
 }

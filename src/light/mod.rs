@@ -1,22 +1,25 @@
 //! Light sources and light sampling.
 //!
-//! Each emissive triangle is a light, sampled uniformly by area; point, spot,
+//! Each emissive triangle is a light, sampled uniformly by area; emissive
+//! spheres, disks and cylinders are [`ShapeLight`]s; point, spot,
 //! distant and infinite (environment) lights come from the scene's
 //! [`LightDesc`] list. Next-event estimation chooses among all of them in
 //! proportion to their power.
 
 mod analytic;
 mod env;
+mod shape;
 
 pub use analytic::{EnvLight, Light, LightDesc};
 pub use env::{
     equal_area_sphere_to_square, equal_area_square_to_sphere, lat_long_to_sphere, sphere_to_lat_long, Distribution2D,
     EnvMapping, EnvironmentMap,
 };
+pub use shape::{ShapeLight, ShapeSample};
 
 use crate::math::sampling::uniform_triangle;
 use crate::math::{Vec2, Vec3};
-use crate::scene::Scene;
+use crate::scene::{Scene, Surface};
 use crate::spectrum::Rgb;
 
 /// One emissive triangle.
@@ -77,7 +80,12 @@ pub struct LightSample {
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
     lights: Vec<TriangleLight>,
-    /// Point, spot, distant and infinite lights (selection index `lights.len() + k`).
+    /// Emissive analytic shapes (selection index `lights.len() + k`).
+    shapes: Vec<ShapeLight>,
+    /// Light index of each scene shape that is a [`ShapeLight`], else `u32::MAX`.
+    shape_light: Vec<u32>,
+    /// Point, spot, distant and infinite lights (selection index
+    /// `lights.len() + shapes.len() + k`).
     others: Vec<Light>,
     /// Indices in `others` of the infinite lights.
     infinite: Vec<usize>,
@@ -90,12 +98,27 @@ pub struct LightSet {
 }
 
 impl LightSet {
-    /// Collects every emissive triangle of `scene`. Also returns, for each
-    /// triangle in shape-major order, its light index or `u32::MAX`.
+    /// Collects every emissive triangle and analytic shape of `scene`. Also
+    /// returns, for each triangle in shape-major order, its light index or
+    /// `u32::MAX` (always `u32::MAX` for the tessellation of an analytic
+    /// shape: the analytic surface is the light, see [`LightSet::shape_light`]).
     pub fn from_scene(scene: &Scene) -> (LightSet, Vec<u32>) {
         let mut lights = Vec::new();
+        let mut shape_lights = Vec::new();
+        let mut shape_light = vec![u32::MAX; scene.shapes.len()];
         let mut prim_light = Vec::with_capacity(scene.triangle_count());
-        for shape in &scene.shapes {
+        for (si, shape) in scene.shapes.iter().enumerate() {
+            if let Surface::Analytic(q) = &shape.surface {
+                prim_light.extend(std::iter::repeat_n(u32::MAX, shape.mesh.len()));
+                if let Some(e) = shape.emission.filter(|e| !e.radiance.is_black()) {
+                    let l = ShapeLight::new(**q, e.radiance, e.two_sided);
+                    if l.area > 0.0 && l.area.is_finite() {
+                        shape_light[si] = shape_lights.len() as u32;
+                        shape_lights.push(l);
+                    }
+                }
+                continue;
+            }
             for i in 0..shape.mesh.len() {
                 let Some(e) = shape.emission.filter(|e| !e.radiance.is_black()) else {
                     prim_light.push(u32::MAX);
@@ -112,7 +135,22 @@ impl LightSet {
             }
         }
         let others = scene.lights.iter().map(Light::new).collect();
-        (LightSet::with_lights(lights, others, scene_radius(scene)), prim_light)
+        let nt = lights.len() as u32;
+        for l in &mut shape_light {
+            if *l != u32::MAX {
+                *l += nt;
+            }
+        }
+        let mut set = LightSet::with_all(lights, shape_lights, others, scene_radius(scene));
+        set.shape_light = shape_light;
+        (set, prim_light)
+    }
+
+    /// Light index of scene shape `shape` when it is an emissive analytic
+    /// shape, else `u32::MAX`.
+    #[inline]
+    pub fn shape_light(&self, shape: usize) -> u32 {
+        self.shape_light.get(shape).copied().unwrap_or(u32::MAX)
     }
 
     /// Builds the selection distribution over area `lights` only.
@@ -124,10 +162,16 @@ impl LightSet {
     /// `radius` is the radius of the scene's bounding sphere (for the power of
     /// distant and infinite lights and the length of their shadow rays).
     pub fn with_lights(lights: Vec<TriangleLight>, others: Vec<Light>, radius: f32) -> LightSet {
+        LightSet::with_all(lights, Vec::new(), others, radius)
+    }
+
+    /// Like [`LightSet::with_lights`], with emissive analytic shapes too.
+    pub fn with_all(lights: Vec<TriangleLight>, shapes: Vec<ShapeLight>, others: Vec<Light>, radius: f32) -> LightSet {
         let radius = if radius > 0.0 && radius.is_finite() { radius } else { 1.0 };
         let powers: Vec<f64> = lights
             .iter()
             .map(|l| l.power() as f64)
+            .chain(shapes.iter().map(|l| l.power() as f64))
             .chain(others.iter().map(|l| l.power(radius) as f64))
             .map(|p| if p.is_finite() && p > 0.0 { p } else { 0.0 })
             .collect();
@@ -146,12 +190,12 @@ impl LightSet {
         }
         let infinite =
             others.iter().enumerate().filter(|(_, l)| matches!(l, Light::Infinite(_))).map(|(k, _)| k).collect();
-        LightSet { lights, others, infinite, cdf, pmf, far: 4.0 * radius }
+        LightSet { lights, shapes, shape_light: Vec::new(), others, infinite, cdf, pmf, far: 4.0 * radius }
     }
 
-    /// Number of lights (area triangles and the others).
+    /// Number of lights (area triangles, analytic shapes and the others).
     pub fn len(&self) -> usize {
-        self.lights.len() + self.others.len()
+        self.lights.len() + self.shapes.len() + self.others.len()
     }
 
     /// True when the scene has no lights.
@@ -178,7 +222,7 @@ impl LightSet {
     /// Solid-angle pdf that [`LightSet::sample`] produces direction `dir`
     /// toward the environment (selection probability included).
     pub fn pdf_escape(&self, dir: Vec3) -> f32 {
-        let n = self.lights.len();
+        let n = self.lights.len() + self.shapes.len();
         let mut pdf = 0.0;
         for &k in &self.infinite {
             if let Light::Infinite(env) = &self.others[k] {
@@ -188,10 +232,25 @@ impl LightSet {
         pdf
     }
 
-    /// Light `i`.
+    /// Triangle light `i` (`None` for other kinds of light).
     #[inline]
-    pub fn get(&self, i: u32) -> &TriangleLight {
-        &self.lights[i as usize]
+    pub fn get(&self, i: u32) -> Option<&TriangleLight> {
+        self.lights.get(i as usize)
+    }
+
+    /// Radiance that area light `i` (triangle or analytic shape) emits toward
+    /// `w` (pointing away) at a point whose front normal is `n` (used by
+    /// analytic shapes; triangles know their own).
+    #[inline]
+    pub fn emitted(&self, i: u32, n: Vec3, w: Vec3) -> Rgb {
+        let i = i as usize;
+        if let Some(l) = self.lights.get(i) {
+            l.radiance_toward(w)
+        } else if let Some(l) = self.shapes.get(i - self.lights.len()) {
+            l.radiance_toward(n, w)
+        } else {
+            Rgb::ZERO
+        }
     }
 
     /// Probability of selecting light `i`.
@@ -200,9 +259,9 @@ impl LightSet {
         self.pmf[i as usize]
     }
 
-    /// Total emitted power of the area (triangle) lights.
+    /// Total emitted power of the area lights (triangles and analytic shapes).
     pub fn total_power(&self) -> f32 {
-        self.lights.iter().map(|l| l.power()).sum()
+        self.lights.iter().map(|l| l.power()).sum::<f32>() + self.shapes.iter().map(|l| l.power()).sum::<f32>()
     }
 
     /// Total power of the point, spot, distant and infinite lights (the last
@@ -216,7 +275,12 @@ impl LightSet {
     /// `p` on light `i`, whose normal is `n`.
     #[inline]
     pub fn pdf(&self, i: u32, p_ref: Vec3, p: Vec3) -> f32 {
-        let l = &self.lights[i as usize];
+        let Some(l) = self.lights.get(i as usize) else {
+            return match self.shapes.get(i as usize - self.lights.len()) {
+                Some(l) => self.pmf[i as usize] * l.pdf(p_ref, p),
+                None => 0.0,
+            };
+        };
         let d = p - p_ref;
         let dist2 = d.length_squared();
         let cos = l.n.dot(d).abs() / dist2.sqrt();
@@ -234,7 +298,22 @@ impl LightSet {
         }
         let i = self.cdf.partition_point(|&c| c <= u_light).min(self.len() - 1);
         let Some(l) = self.lights.get(i) else {
-            let light = &self.others[i - self.lights.len()];
+            if let Some(sl) = self.shapes.get(i - self.lights.len()) {
+                let ss = sl.sample(p_ref, u)?;
+                let d = ss.p - p_ref;
+                let dist = d.length();
+                if !(dist > 0.0) {
+                    return None;
+                }
+                let wi = d / dist;
+                let radiance = sl.radiance_toward(ss.n, -wi);
+                let pdf = self.pmf[i] * ss.pdf;
+                if radiance.is_black() || !(pdf > 0.0) {
+                    return None;
+                }
+                return Some(LightSample { p: ss.p, n: ss.n, wi, dist, radiance, pdf, is_delta: false });
+            }
+            let light = &self.others[i - self.lights.len() - self.shapes.len()];
             let inc = light.sample(p_ref, u)?;
             let pdf = self.pmf[i] * inc.pdf;
             if !(pdf > 0.0) {
@@ -271,16 +350,40 @@ impl LightSet {
     }
 }
 
-/// Radius of the bounding sphere of all shape vertices (0 without geometry).
+/// Radius of the bounding sphere of all shape vertices, instances included
+/// (0 without geometry).
 fn scene_radius(scene: &Scene) -> f32 {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    let mut grow = |p: Vec3| {
+        if p.is_finite() {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    };
     for shape in &scene.shapes {
-        for &p in &shape.mesh.positions {
-            if p.is_finite() {
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
+        shape.mesh.positions.iter().for_each(|&p| grow(p));
+    }
+    let object_bounds: Vec<(Vec3, Vec3)> = scene
+        .objects
+        .iter()
+        .map(|o| {
+            let ps = o.shapes.iter().flat_map(|s| s.mesh.positions.iter()).filter(|p| p.is_finite());
+            ps.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)))
+        })
+        .collect();
+    for inst in &scene.instances {
+        let Some(&(a, b)) = object_bounds.get(inst.object) else { continue };
+        if a.x > b.x {
+            continue;
+        }
+        for k in 0..8 {
+            let c = Vec3::new(
+                if k & 1 == 0 { a.x } else { b.x },
+                if k & 2 == 0 { a.y } else { b.y },
+                if k & 4 == 0 { a.z } else { b.z },
+            );
+            grow(inst.world_from_object.transform_point3(c));
         }
     }
     if lo.x <= hi.x {

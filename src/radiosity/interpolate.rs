@@ -330,7 +330,14 @@ mod tests {
         let indices = if poly.len() == 4 { vec![[0, 1, 2], [0, 2, 3]] } else { vec![[0, 1, 2]] };
         let mesh = TriangleMesh { positions: poly.to_vec(), indices, ..Default::default() };
         let scene = Scene {
-            shapes: vec![Shape { mesh, material: 0, emission: None, origin: "test".into() }],
+            shapes: vec![Shape {
+                mesh,
+                material: 0,
+                emission: None,
+                origin: "test".into(),
+                surface: crate::scene::Surface::Mesh,
+                alpha: 1.0,
+            }],
             materials: vec![NamedMaterial {
                 name: "m".into(),
                 material: Material::Diffuse { reflectance: Rgb::splat(0.5) },
@@ -341,6 +348,8 @@ mod tests {
             integrator: IntegratorSettings::default(),
             lights: vec![],
             warnings: vec![],
+            objects: vec![],
+            instances: vec![],
         };
         RadiosityMesh::build(&scene, crate::radiosity::Subdivision::MaxArea(max_area)).unwrap()
     }

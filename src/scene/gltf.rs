@@ -232,6 +232,8 @@ impl Loader {
             material,
             emission,
             origin: label,
+            surface: crate::scene::Surface::Mesh,
+            alpha: 1.0,
         });
         Ok(())
     }

@@ -1,6 +1,6 @@
 //! The plain scene description every loader produces and every solver borrows.
 
-use crate::geometry::TriangleMesh;
+use crate::geometry::{Quadric, TriangleMesh};
 use crate::material::Material;
 use crate::math::{Mat4, Vec2};
 use crate::spectrum::Rgb;
@@ -27,6 +27,44 @@ pub struct Scene {
     pub lights: Vec<LightDesc>,
     /// Warnings produced while loading (`file:line:col: message`).
     pub warnings: Vec<String>,
+    /// Object definitions (pbrt `ObjectBegin`/`ObjectEnd`), shapes in object space.
+    pub objects: Vec<ObjectDef>,
+    /// Placed copies of [`Scene::objects`] (pbrt `ObjectInstance`).
+    pub instances: Vec<Instance>,
+}
+
+/// A named group of shapes that can be instanced (pbrt `ObjectBegin`).
+///
+/// Its shapes are in the object's coordinate system (each already carries
+/// the CTM it was declared under, as in pbrt-v4); an [`Instance`] places
+/// them in the world. Object shapes never emit (pbrt-v4 ignores area lights
+/// in instances).
+#[derive(Clone, Debug)]
+pub struct ObjectDef {
+    /// Name given to `ObjectBegin`.
+    pub name: String,
+    /// Shapes in object space.
+    pub shapes: Vec<Shape>,
+}
+
+/// One placement of an [`ObjectDef`] (pbrt `ObjectInstance`).
+#[derive(Clone, Copy, Debug)]
+pub struct Instance {
+    /// Index into [`Scene::objects`].
+    pub object: usize,
+    /// Object-to-world transform (the CTM at `ObjectInstance`).
+    pub world_from_object: Mat4,
+}
+
+/// The exact surface a shape stands for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Surface {
+    /// The triangle mesh [`Shape::mesh`] itself.
+    Mesh,
+    /// An analytic sphere, disk or cylinder; [`Shape::mesh`] holds a
+    /// tessellation of it for triangle-only consumers (radiosity, exports),
+    /// while the path tracer intersects and samples the analytic surface.
+    Analytic(Box<Quadric>),
 }
 
 /// A material with the name it was declared under (for reports).
@@ -54,6 +92,57 @@ pub struct Shape {
     pub emission: Option<AreaEmission>,
     /// Where the shape was declared (`file:line:col`), for reports.
     pub origin: String,
+    /// The exact surface ([`Surface::Mesh`] for meshes).
+    pub surface: Surface,
+    /// Constant opacity (pbrt `float alpha`): 1 opaque, 0 invisible to all
+    /// rays, in between stochastically transparent.
+    pub alpha: f32,
+}
+
+impl Shape {
+    /// An opaque triangle-mesh shape.
+    pub fn from_mesh(mesh: TriangleMesh, material: usize, emission: Option<AreaEmission>, origin: String) -> Shape {
+        Shape { mesh, material, emission, origin, surface: Surface::Mesh, alpha: 1.0 }
+    }
+
+    /// True when every ray that reaches the shape stops there.
+    pub fn is_opaque(&self) -> bool {
+        self.alpha >= 1.0
+    }
+
+    /// A copy transformed by `m` (an instance placement): the mesh, and the
+    /// analytic surface's transform; emission is dropped (pbrt-v4 ignores
+    /// area lights in instances).
+    pub fn transformed(&self, m: &Mat4) -> Shape {
+        let mut mesh = self.mesh.clone();
+        for p in &mut mesh.positions {
+            *p = m.transform_point3(*p);
+        }
+        let nm = crate::math::Mat3::from_mat4(*m).inverse().transpose();
+        for n in &mut mesh.normals {
+            *n = (nm * *n).normalize_or_zero();
+        }
+        // A mirroring placement reverses the winding; keep the front side.
+        if m.determinant() < 0.0 && mesh.normals.is_empty() {
+            for t in &mut mesh.indices {
+                t.swap(1, 2);
+            }
+        }
+        let surface = match &self.surface {
+            Surface::Mesh => Surface::Mesh,
+            Surface::Analytic(q) => {
+                let w = m.as_dmat4() * q.world_from_object;
+                match Quadric::new(q.kind, w, false) {
+                    Some(mut nq) => {
+                        nq.flip_normal = q.flip_normal;
+                        Surface::Analytic(Box::new(nq))
+                    }
+                    None => Surface::Mesh,
+                }
+            }
+        };
+        Shape { mesh, surface, emission: None, origin: self.origin.clone(), ..*self }
+    }
 }
 
 /// Diffuse area emission (pbrt `AreaLightSource "diffuse"`).
@@ -192,13 +281,48 @@ impl Default for Scene {
             integrator: IntegratorSettings::default(),
             lights: Vec::new(),
             warnings: Vec::new(),
+            objects: Vec::new(),
+            instances: Vec::new(),
         }
     }
 }
 
 impl Scene {
-    /// Total number of triangles.
+    /// Total number of triangles of [`Scene::shapes`] (instances not included;
+    /// see [`Scene::instanced_triangle_count`]).
     pub fn triangle_count(&self) -> usize {
         self.shapes.iter().map(|s| s.mesh.len()).sum()
+    }
+
+    /// Number of triangles the instances place in the world (each instance
+    /// counts its object's triangles once more).
+    pub fn instanced_triangle_count(&self) -> usize {
+        self.instances
+            .iter()
+            .filter_map(|i| self.objects.get(i.object))
+            .map(|o| o.shapes.iter().map(|s| s.mesh.len()).sum::<usize>())
+            .sum()
+    }
+
+    /// World-space shapes of all instances, in instance order (object shapes
+    /// transformed by the instance placement); for consumers that need a
+    /// flat list (radiosity, exports, triangle counts).
+    pub fn instance_shapes(&self) -> Vec<Shape> {
+        let mut out = Vec::new();
+        for inst in &self.instances {
+            if let Some(obj) = self.objects.get(inst.object) {
+                out.extend(obj.shapes.iter().map(|s| s.transformed(&inst.world_from_object)));
+            }
+        }
+        out
+    }
+
+    /// A copy with every instance replaced by world-space copies of its
+    /// object's shapes (appended after [`Scene::shapes`]); no objects or
+    /// instances remain. Renders the same image as `self`.
+    pub fn flatten_instances(&self) -> Scene {
+        let mut flat = Scene { objects: Vec::new(), instances: Vec::new(), ..self.clone() };
+        flat.shapes.extend(self.instance_shapes());
+        flat
     }
 }

@@ -97,7 +97,7 @@ pub fn load_obj(path: &Path) -> Result<Scene, SceneError> {
             }
         };
         let emission = emission.map(|radiance| AreaEmission { radiance, two_sided: false });
-        shapes.push(Shape { mesh: tm, material, emission, origin });
+        shapes.push(Shape::from_mesh(tm, material, emission, origin));
     }
     if shapes.is_empty() {
         return Err(SceneError::Invalid { message: format!("{name}: no triangles in file") });
@@ -356,6 +356,8 @@ pub(crate) fn finish_scene(
             material: materials.len() - 1,
             emission: Some(AreaEmission { radiance: Rgb::ONE, two_sided: true }),
             origin: format!("{name}: default light"),
+            surface: crate::scene::Surface::Mesh,
+            alpha: 1.0,
         });
         warnings.push(format!("{name}: no lights in file: added a default area light"));
     }

@@ -49,6 +49,8 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
         material: 0,
         emission: Some(AreaEmission { radiance: Rgb::splat(le), two_sided: false }),
         origin: "furnace".into(),
+        surface: eclat::scene::Surface::Mesh,
+        alpha: 1.0,
     };
     Scene {
         shapes: vec![shape],
@@ -68,6 +70,8 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
         integrator: IntegratorSettings { kind: IntegratorKind::Path, max_depth },
         lights: vec![],
         warnings: vec![],
+        objects: vec![],
+        instances: vec![],
     }
 }
 

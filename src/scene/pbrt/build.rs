@@ -9,9 +9,10 @@ use glam::DMat4;
 use super::params::{Param, ParamList};
 use super::{lights, materials, shapes, Loc, Result};
 use crate::material::Material;
+use crate::math::Mat4;
 use crate::scene::{
-    AreaEmission, CameraDesc, FilmSettings, IntegratorSettings, NamedMaterial, SamplerSettings, Scene, SceneError,
-    Shape,
+    AreaEmission, CameraDesc, FilmSettings, Instance, IntegratorSettings, NamedMaterial, ObjectDef, SamplerSettings,
+    Scene, SceneError, Shape,
 };
 
 /// Which of the two (motion-blur) transforms later transformation directives
@@ -76,6 +77,10 @@ pub(crate) struct ImportState {
     floor: usize,
 }
 
+/// An object definition being collected: name, shapes with their material
+/// references, and where `ObjectBegin` was.
+type ObjectEntry = (String, Vec<(Shape, MatRef)>, Loc);
+
 /// Accumulates a scene while directives are read.
 pub(crate) struct Builder {
     file: Rc<str>,
@@ -95,6 +100,14 @@ pub(crate) struct Builder {
     shapes: Vec<(Shape, MatRef)>,
     lights: Vec<crate::light::LightDesc>,
     in_object: bool,
+    /// Object definitions: name, shapes (with material refs), where defined.
+    objects: Vec<ObjectEntry>,
+    /// Object names to indices in `objects`.
+    object_index: HashMap<String, usize>,
+    /// `ObjectInstance` uses: name, placement, where (resolved at the end, as in pbrt-v4).
+    instances: Vec<(String, Mat4, Loc)>,
+    /// Whether the "area lights in instances are ignored" warning was given.
+    warned_instance_light: bool,
     warned_transform_begin: bool,
     /// End of the top-level file, for errors found when finishing.
     pub(super) eof: Option<Loc>,
@@ -135,6 +148,10 @@ impl Builder {
             shapes: Vec::new(),
             lights: Vec::new(),
             in_object: false,
+            objects: Vec::new(),
+            object_index: HashMap::new(),
+            instances: Vec::new(),
+            warned_instance_light: false,
             warned_transform_begin: false,
             eof: None,
         }
@@ -312,12 +329,19 @@ impl Builder {
         Ok(())
     }
 
-    /// `ObjectBegin name`.
-    pub fn object_begin(&mut self, _name: &str, loc: Loc) -> Result<()> {
+    /// `ObjectBegin name`: later shapes (in the CTM's space, as pbrt-v4)
+    /// belong to the object until `ObjectEnd`.
+    pub fn object_begin(&mut self, name: &str, loc: Loc) -> Result<()> {
         self.require_world("ObjectBegin", &loc)?;
         if self.in_object {
             return Err(loc.error("ObjectBegin inside another object definition"));
         }
+        if let Some(&i) = self.object_index.get(name) {
+            let first = &self.objects[i].2;
+            return Err(loc.error(format!("object {name:?} is already defined (at {first})")));
+        }
+        self.object_index.insert(name.to_string(), self.objects.len());
+        self.objects.push((name.to_string(), Vec::new(), loc.clone()));
         self.pushed.push((self.gs.clone(), PushKind::Object, loc));
         self.in_object = true;
         Ok(())
@@ -340,10 +364,23 @@ impl Builder {
         Ok(())
     }
 
-    /// `ObjectInstance name`.
-    pub fn object_instance(&mut self, loc: Loc) -> Result<()> {
+    /// `ObjectInstance name`: places the object with the current CTM.
+    pub fn object_instance(&mut self, name: &str, loc: Loc) -> Result<()> {
         self.require_world("ObjectInstance", &loc)?;
-        Err(loc.error("object instancing is not supported yet"))
+        if self.in_object {
+            return Err(loc.error(format!(
+                "ObjectInstance {name:?} inside an object definition (nested instancing is not supported)"
+            )));
+        }
+        if self.gs.ctm[0] != self.gs.ctm[1] {
+            self.warn(&loc, "animated transforms are not supported; the instance uses its shutter-open transform");
+        }
+        let m = self.gs.ctm[0].as_mat4();
+        if !m.is_finite() || !(m.determinant() != 0.0) {
+            return Err(loc.error(format!("ObjectInstance {name:?}: the transform is singular or not finite")));
+        }
+        self.instances.push((name.to_string(), m, loc));
+        Ok(())
     }
 
     // ---- media, colour ----------------------------------------------------
@@ -436,19 +473,32 @@ impl Builder {
     /// `Shape type params`.
     pub fn shape(&mut self, ty: &str, own: Vec<Rc<Param>>, loc: Loc) -> Result<()> {
         self.require_world("Shape", &loc)?;
-        if self.in_object {
-            return Err(loc.error("object instancing is not supported yet (Shape inside ObjectBegin/ObjectEnd)"));
-        }
         let params = ParamList::new(own, &self.gs.shape_attrs);
         let ctm = self.gs.ctm[0];
-        let mesh = shapes::make_mesh(ty, &params, &ctm, self.gs.reverse_orientation, &loc, &mut self.warnings)?;
+        let geom = shapes::make_shape(ty, &params, &ctm, self.gs.reverse_orientation, &loc, &mut self.warnings)?;
         params.report_unused(&mut self.warnings);
         if self.gs.ctm[0] != self.gs.ctm[1] {
             self.warn(&loc, "animated transforms are not supported; the shape uses its shutter-open transform");
         }
-        if let Some(mesh) = mesh {
-            let shape = Shape { mesh, material: 0, emission: self.gs.area_light, origin: loc.to_string() };
-            self.shapes.push((shape, self.gs.material.clone()));
+        let Some(g) = geom else { return Ok(()) };
+        let mut emission = self.gs.area_light;
+        if self.in_object && emission.is_some() {
+            // pbrt-v4: "Area lights not supported with object instancing".
+            if !self.warned_instance_light {
+                self.warn(
+                    &loc,
+                    "area lights are not supported in object instances (as in pbrt-v4); the shape does not emit",
+                );
+                self.warned_instance_light = true;
+            }
+            emission = None;
+        }
+        let shape =
+            Shape { mesh: g.mesh, material: 0, emission, origin: loc.to_string(), surface: g.surface, alpha: g.alpha };
+        let entry = (shape, self.gs.material.clone());
+        match self.objects.last_mut() {
+            Some(obj) if self.in_object => obj.1.push(entry),
+            _ => self.shapes.push(entry),
         }
         Ok(())
     }
@@ -469,30 +519,33 @@ impl Builder {
         }
         let mut materials: Vec<NamedMaterial> = Vec::new();
         let mut shapes = Vec::with_capacity(self.shapes.len());
-        for (mut shape, mref) in std::mem::take(&mut self.shapes) {
-            let slot_index = match mref {
-                MatRef::Slot(i) => i,
-                MatRef::Named(name, loc) => match self.named.get(&name) {
-                    Some(&i) => i,
-                    None => return Err(loc.error(format!("unknown named material {name:?}"))),
-                },
-            };
-            let Some(slot) = self.slots.get_mut(slot_index) else {
-                return Err(SceneError::Invalid { message: "internal error: material slot out of range".into() });
-            };
-            shape.material = match slot.scene_index {
-                Some(i) => i,
-                None => {
-                    let i = materials.len();
-                    let name = slot.name.clone().unwrap_or_else(|| format!("{}#{i}", slot.type_name));
-                    materials.push(NamedMaterial { name, material: slot.material });
-                    slot.scene_index = Some(i);
-                    i
-                }
-            };
-            shapes.push(shape);
+        for (shape, mref) in std::mem::take(&mut self.shapes) {
+            shapes.push(self.resolve_material(shape, mref, &mut materials)?);
         }
-        if shapes.is_empty() && self.lights.is_empty() {
+        let mut objects = Vec::with_capacity(self.objects.len());
+        for (name, list, _) in std::mem::take(&mut self.objects) {
+            let mut obj = ObjectDef { name, shapes: Vec::with_capacity(list.len()) };
+            for (shape, mref) in list {
+                obj.shapes.push(self.resolve_material(shape, mref, &mut materials)?);
+            }
+            objects.push(obj);
+        }
+        let mut instances = Vec::with_capacity(self.instances.len());
+        for (name, m, loc) in std::mem::take(&mut self.instances) {
+            match self.object_index.get(&name) {
+                Some(&object) => instances.push(Instance { object, world_from_object: m }),
+                None => return Err(loc.error(format!("ObjectInstance of undefined object {name:?}"))),
+            }
+        }
+        for (k, obj) in objects.iter().enumerate() {
+            if obj.shapes.is_empty() {
+                self.warnings
+                    .push(format!("{}: object {:?} has no shapes; its instances are empty", self.file, obj.name));
+            } else if !instances.iter().any(|i| i.object == k) {
+                self.warnings.push(format!("{}: object {:?} is never instanced", self.file, obj.name));
+            }
+        }
+        if shapes.is_empty() && instances.is_empty() && self.lights.is_empty() {
             return Err(SceneError::Invalid { message: "scene has no shapes".into() });
         }
         if !shapes.iter().any(|s| s.emission.is_some()) && self.lights.is_empty() {
@@ -507,6 +560,39 @@ impl Builder {
             integrator: self.integrator,
             lights: self.lights,
             warnings: self.warnings,
+            objects,
+            instances,
         })
+    }
+
+    /// Resolves a shape's material reference, adding the material to the
+    /// scene on first use.
+    fn resolve_material(
+        &mut self,
+        mut shape: Shape,
+        mref: MatRef,
+        materials: &mut Vec<NamedMaterial>,
+    ) -> Result<Shape> {
+        let slot_index = match mref {
+            MatRef::Slot(i) => i,
+            MatRef::Named(name, loc) => match self.named.get(&name) {
+                Some(&i) => i,
+                None => return Err(loc.error(format!("unknown named material {name:?}"))),
+            },
+        };
+        let Some(slot) = self.slots.get_mut(slot_index) else {
+            return Err(SceneError::Invalid { message: "internal error: material slot out of range".into() });
+        };
+        shape.material = match slot.scene_index {
+            Some(i) => i,
+            None => {
+                let i = materials.len();
+                let name = slot.name.clone().unwrap_or_else(|| format!("{}#{i}", slot.type_name));
+                materials.push(NamedMaterial { name, material: slot.material });
+                slot.scene_index = Some(i);
+                i
+            }
+        };
+        Ok(shape)
     }
 }

@@ -247,8 +247,8 @@ impl Parser<'_> {
             }
             "ObjectEnd" => b.object_end(loc),
             "ObjectInstance" => {
-                let (_, _) = string_arg(lex, name)?;
-                b.object_instance(loc)
+                let (n, _) = string_arg(lex, name)?;
+                b.object_instance(&n, loc)
             }
             "WorldBegin" => b.world_begin(loc),
             "WorldEnd" => {

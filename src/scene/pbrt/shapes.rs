@@ -1,5 +1,7 @@
 //! `Shape` directives: triangle and bilinear-patch meshes and PLY files,
-//! brought to world space with pbrt's orientation rules baked in.
+//! brought to world space with pbrt's orientation rules baked in, and the
+//! analytic `sphere`, `disk` and `cylinder` (kept exact, plus a tessellation
+//! for triangle-only consumers).
 
 use std::path::{Path, PathBuf};
 
@@ -7,8 +9,21 @@ use glam::{DMat4, DVec3, Vec2, Vec3};
 
 use super::params::{PType, Param, ParamList};
 use super::{transform, Loc, Result};
-use crate::geometry::TriangleMesh;
-use crate::scene::{ply, SceneError};
+use crate::geometry::{Quadric, QuadricKind, TriangleMesh};
+use crate::scene::{ply, SceneError, Surface};
+
+/// A converted shape: tessellation or mesh, exact surface and constant alpha.
+pub(super) struct ShapeGeom {
+    /// World-space triangles.
+    pub mesh: TriangleMesh,
+    /// Exact surface.
+    pub surface: Surface,
+    /// Constant alpha in `[0, 1]`.
+    pub alpha: f32,
+}
+
+/// Tessellation resolution of analytic shapes (azimuth × polar segments).
+const TESS: (usize, usize) = (48, 24);
 
 /// Object-space mesh data, validated.
 struct RawMesh {
@@ -19,36 +34,110 @@ struct RawMesh {
 }
 
 /// Converts a `Shape`; `None` when it has no geometry (with a warning).
-pub(super) fn make_mesh(
+pub(super) fn make_shape(
     ty: &str,
     p: &ParamList,
     ctm: &DMat4,
     reverse_orientation: bool,
     loc: &Loc,
     warnings: &mut Vec<String>,
-) -> Result<Option<TriangleMesh>> {
+) -> Result<Option<ShapeGeom>> {
     let raw = match ty {
         "trianglemesh" => indexed_mesh(p, 3, loc, warnings)?,
         "bilinearmesh" => indexed_mesh(p, 4, loc, warnings)?,
         "plymesh" => ply_mesh(p, loc, warnings)?,
-        "sphere" | "disk" | "cylinder" | "loopsubdiv" | "curve" | "cone" | "paraboloid" | "hyperboloid" => {
-            return Err(loc.error(format!("shape {ty:?} is not supported yet")));
+        "sphere" | "disk" | "cylinder" => None,
+        "loopsubdiv" | "curve" | "cone" | "paraboloid" | "hyperboloid" => {
+            return Err(loc.error(format!(
+                "shape {ty:?} is not supported (supported: trianglemesh, bilinearmesh, plymesh, sphere, disk, cylinder)"
+            )));
         }
         _ => return Err(loc.error(format!("unknown shape {ty:?}"))),
     };
-    if let Some(q) = p.find("alpha", &[PType::Float, PType::Texture])? {
-        if q.ty == PType::Texture || q.nums() != [1.0] {
-            warnings.push(q.loc.warning("\"alpha\" is not supported; the shape is opaque"));
+    let alpha = match p.find("alpha", &[PType::Float, PType::Texture])? {
+        None => 1.0,
+        Some(q) if q.ty == PType::Texture => {
+            warnings.push(q.loc.warning("texture \"alpha\" is not supported yet; the shape is opaque"));
+            1.0
         }
-    }
+        Some(q) => match q.nums() {
+            [a] if a.is_finite() => a.clamp(0.0, 1.0) as f32,
+            _ => return Err(q.loc.error("\"float alpha\" expects one finite value in [0, 1]")),
+        },
+    };
     p.ignore(&["S", "faceIndices"]);
     if let Some((_, l)) = p.string_opt("emissionfilename")? {
         warnings.push(l.warning("\"emissionfilename\" is not supported; ignored"));
     }
+    if let Some(kind) = quadric_kind(ty, p, loc, warnings)? {
+        let Some(q) = Quadric::new(kind, *ctm, reverse_orientation) else {
+            return Err(loc.error(format!("the {ty}'s transform is singular or not finite")));
+        };
+        let mesh = q.tessellate(TESS.0, if ty == "disk" { 4 } else { TESS.1 });
+        if mesh.is_empty() || mesh.positions.iter().any(|v| !v.is_finite()) {
+            warnings.push(loc.warning(format!("{ty} has no area after transformation; skipped")));
+            return Ok(None);
+        }
+        return Ok(Some(ShapeGeom { mesh, surface: Surface::Analytic(Box::new(q)), alpha }));
+    }
     match raw {
-        Some(raw) => to_world(raw, ty, ctm, reverse_orientation, loc, warnings),
+        Some(raw) => Ok(to_world(raw, ty, ctm, reverse_orientation, loc, warnings)?.map(|mesh| ShapeGeom {
+            mesh,
+            surface: Surface::Mesh,
+            alpha,
+        })),
         None => Ok(None),
     }
+}
+
+/// Reads the parameters of an analytic shape (`None` for meshes, or, with
+/// a warning, for shapes without area).
+fn quadric_kind(ty: &str, p: &ParamList, loc: &Loc, warnings: &mut Vec<String>) -> Result<Option<QuadricKind>> {
+    let positive = |name: &str, default: f64| -> Result<f64> {
+        let v = p.float(name, default)?;
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            let at = p.float_opt(name)?.map(|(_, l)| l).unwrap_or_else(|| loc.clone());
+            Err(at.error(format!("{ty} \"{name}\" must be a positive finite number (got {v})")))
+        }
+    };
+    let finite = |name: &str, default: f64| -> Result<f64> {
+        let v = p.float(name, default)?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            let at = p.float_opt(name)?.map(|(_, l)| l).unwrap_or_else(|| loc.clone());
+            Err(at.error(format!("{ty} \"{name}\" must be finite")))
+        }
+    };
+    let kind = match ty {
+        "sphere" => {
+            let r = positive("radius", 1.0)?;
+            QuadricKind::sphere(r, finite("zmin", -r)?, finite("zmax", r)?, finite("phimax", 360.0)?)
+        }
+        "disk" => {
+            let r = positive("radius", 1.0)?;
+            let ri = finite("innerradius", 0.0)?;
+            if !(0.0..r).contains(&ri) {
+                let at = p.float_opt("innerradius")?.map(|(_, l)| l).unwrap_or_else(|| loc.clone());
+                return Err(at.error(format!("disk \"innerradius\" must be in [0, radius = {r}) (got {ri})")));
+            }
+            QuadricKind::disk(finite("height", 0.0)?, r, ri, finite("phimax", 360.0)?)
+        }
+        "cylinder" => QuadricKind::cylinder(
+            positive("radius", 1.0)?,
+            finite("zmin", -1.0)?,
+            finite("zmax", 1.0)?,
+            finite("phimax", 360.0)?,
+        ),
+        _ => return Ok(None),
+    };
+    if !(kind.area() > 0.0) {
+        warnings.push(loc.warning(format!("{ty} has zero area (check zmin/zmax/phimax); skipped")));
+        return Ok(None);
+    }
+    Ok(Some(kind))
 }
 
 /// Directory that relative file names of a shape declared at `loc` are

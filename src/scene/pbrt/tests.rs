@@ -256,7 +256,8 @@ fn attribute_defaults_apply() {
     let s = ok(&scene("", &w));
     assert_eq!(s.materials[0].material, Material::Diffuse { reflectance: Rgb::splat(0.2) });
     assert_eq!(s.materials[1].material, Material::Diffuse { reflectance: Rgb::splat(0.5) });
-    assert!(has_warning(&s, "t.pbrt:10:19: \"alpha\" is not supported"), "{:?}", s.warnings);
+    assert_eq!(s.shapes[2].alpha, 0.5, "Attribute \"shape\" alpha applies");
+    assert_eq!(s.shapes[1].alpha, 1.0);
     let s = ok(&scene("", &format!("Attribute \"medium\" \"float sigma\" 1\n{TRI}")));
     assert!(has_warning(&s, "Attribute \"medium\" is ignored"));
     assert!(err(&scene("", "Attribute \"camera\" \"float x\" 1\n"))
@@ -310,10 +311,13 @@ fn block_errors() {
         "t.pbrt:3:1: AttributeBegin without matching AttributeEnd"
     );
     assert_eq!(
-        err(&scene("", &format!("ObjectBegin \"o\"\n{TRI}ObjectEnd\n"))),
-        "t.pbrt:4:1: object instancing is not supported yet (Shape inside ObjectBegin/ObjectEnd)"
+        err(&scene("", &format!("ObjectBegin \"o\"\n{TRI}ObjectInstance \"o\"\nObjectEnd\n"))),
+        "t.pbrt:5:1: ObjectInstance \"o\" inside an object definition (nested instancing is not supported)"
     );
-    assert_eq!(err(&scene("", "ObjectInstance \"o\"\n")), "t.pbrt:3:1: object instancing is not supported yet");
+    assert_eq!(
+        err(&scene("", &format!("{TRI}ObjectInstance \"o\"\n"))),
+        "t.pbrt:4:1: ObjectInstance of undefined object \"o\""
+    );
     assert_eq!(
         err(&scene("", "ObjectBegin \"o\"\nAttributeEnd\n")),
         "t.pbrt:4:1: mismatched nesting: ObjectBegin at t.pbrt:3:1 is still open at AttributeEnd"
@@ -322,7 +326,10 @@ fn block_errors() {
         err(&scene("", "LightSource \"goniometric\"\n")),
         "t.pbrt:3:1: light \"goniometric\" is not supported yet"
     );
-    assert_eq!(err(&scene("", "Shape \"sphere\"\n")), "t.pbrt:3:1: shape \"sphere\" is not supported yet");
+    assert_eq!(
+        err(&scene("", "Shape \"cone\"\n")).split(" (").next(),
+        Some("t.pbrt:3:1: shape \"cone\" is not supported")
+    );
     assert_eq!(
         err(&scene("", "Shape \"plymesh\" \"string filename\" \"a.ply\"\n")),
         "t.pbrt:3:1: cannot read PLY \"a.ply\": No such file or directory"

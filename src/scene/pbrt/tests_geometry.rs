@@ -226,7 +226,8 @@ fn mesh_validation_errors() {
         w("Shape \"trianglemesh\" \"float P\" [0 0 0]"),
         "g.pbrt:2:22: parameter \"P\" has type float; expected point3"
     );
-    assert_eq!(w("Shape \"disk\""), "g.pbrt:2:1: shape \"disk\" is not supported yet");
+    assert!(w("Shape \"loopsubdiv\"").starts_with("g.pbrt:2:1: shape \"loopsubdiv\" is not supported"));
+    assert!(w("Shape \"curve\"").starts_with("g.pbrt:2:1: shape \"curve\" is not supported"));
     assert_eq!(w("Shape \"teapot\""), "g.pbrt:2:1: unknown shape \"teapot\"");
     assert_eq!(w("Rotate 30 0 0 0"), "g.pbrt:2:1: Rotate axis must be a nonzero vector");
 }
@@ -236,4 +237,106 @@ fn animated_transforms_warn() {
     let s = tri_after("ActiveTransform EndTime\nTranslate 1 0 0\nActiveTransform All");
     assert_points(&corners(&s.shapes[0]), &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
     assert!(s.warnings.iter().any(|w| w.contains("animated transforms are not supported")));
+}
+
+// ---- analytic shapes, alpha and instancing -----------------------------------
+
+use crate::geometry::QuadricKind;
+use crate::scene::Surface;
+
+fn quadric(s: &Shape) -> &crate::geometry::Quadric {
+    match &s.surface {
+        Surface::Analytic(q) => q,
+        Surface::Mesh => panic!("expected an analytic shape"),
+    }
+}
+
+#[test]
+fn sphere_parameters_follow_pbrt() {
+    let s = ok("WorldBegin\nTranslate 1 2 3\nShape \"sphere\" \"float radius\" 2 \"float zmin\" 5 \"float zmax\" -1 \"float phimax\" 90\n");
+    let q = quadric(&s.shapes[0]);
+    let QuadricKind::Sphere { radius, z_min, z_max, phi_max, .. } = q.kind else { panic!("not a sphere") };
+    // zmin/zmax are sorted and clamped to [-r, r]; phimax is in degrees.
+    assert_eq!((radius, z_min, z_max), (2.0, -1.0, 2.0));
+    assert!((phi_max - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert!(!q.flip_normal);
+    assert_eq!(q.world_from_object.transform_point3(glam::DVec3::ZERO), glam::DVec3::new(1.0, 2.0, 3.0));
+    // The tessellation faces outward and lies on the sphere.
+    let m = &s.shapes[0].mesh;
+    assert!(!m.is_empty());
+    for i in 0..m.len() {
+        let [a, b, c] = m.triangle(i);
+        let centroid = (a + b + c) / 3.0 - Vec3::new(1.0, 2.0, 3.0);
+        assert!((b - a).cross(c - a).dot(centroid) > 0.0, "triangle {i} faces inward");
+    }
+    for p in &m.positions {
+        assert!(((*p - Vec3::new(1.0, 2.0, 3.0)).length() - 2.0).abs() < 1e-5);
+    }
+    let d = ok("WorldBegin\nReverseOrientation\nShape \"disk\" \"float innerradius\" 0.5 \"float height\" 2\n");
+    let q = quadric(&d.shapes[0]);
+    assert_eq!(q.kind, QuadricKind::disk(2.0, 1.0, 0.5, 360.0));
+    assert!(q.flip_normal, "ReverseOrientation flips the disk's front");
+    let (n, _) = d.shapes[0].mesh.front_normal(0);
+    assert!(n.z < -0.99, "tessellation follows the flipped front: {n}");
+    let m = ok("WorldBegin\nScale 1 1 -1\nShape \"cylinder\"\n");
+    assert!(quadric(&m.shapes[0]).flip_normal, "a handedness-swapping transform flips the normal (pbrt)");
+}
+
+#[test]
+fn analytic_shape_errors_are_located() {
+    let w = |s: &str| err(&format!("WorldBegin\n{s}\n"));
+    assert_eq!(
+        w("Shape \"sphere\" \"float radius\" -1"),
+        "g.pbrt:2:16: sphere \"radius\" must be a positive finite number (got -1)"
+    );
+    assert_eq!(
+        w("Shape \"disk\" \"float radius\" 1 \"float innerradius\" 2"),
+        "g.pbrt:2:31: disk \"innerradius\" must be in [0, radius = 1) (got 2)"
+    );
+    assert_eq!(w("Scale 1 0 1\nShape \"sphere\""), "g.pbrt:3:1: the sphere's transform is singular or not finite");
+    let s = ok("WorldBegin\nShape \"sphere\" \"float zmin\" 0.5 \"float zmax\" 0.5\nShape \"sphere\"\n");
+    assert_eq!(s.shapes.len(), 1);
+    assert!(s.warnings.iter().any(|w| w.contains("g.pbrt:2:1: sphere has zero area")), "{:?}", s.warnings);
+}
+
+#[test]
+fn alpha_is_read() {
+    let s = ok("WorldBegin\nShape \"sphere\" \"float alpha\" 0\nShape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"float alpha\" 0.25\n");
+    assert_eq!((s.shapes[0].alpha, s.shapes[1].alpha), (0.0, 0.25));
+    assert!(!s.shapes[0].is_opaque());
+    let s = ok("WorldBegin\nShape \"sphere\" \"texture alpha\" \"a\"\n");
+    assert_eq!(s.shapes[0].alpha, 1.0);
+    assert!(s.warnings.iter().any(|w| w.contains("texture \"alpha\" is not supported yet")));
+}
+
+#[test]
+fn instances_use_the_object_space_of_object_begin() {
+    let s = ok("WorldBegin\n\
+         AttributeBegin\nTranslate 0 0 5\nObjectBegin \"tri\"\n\
+         AreaLightSource \"diffuse\"\n\
+         Shape \"trianglemesh\" \"point3 P\" [1 0 0 0 1 0 0 0 1]\n\
+         ObjectEnd\nAttributeEnd\n\
+         Translate 10 0 0\nObjectInstance \"tri\"\n\
+         Scale 2 2 2\nObjectInstance \"tri\"\n\
+         Shape \"sphere\"\n");
+    assert_eq!(s.objects.len(), 1);
+    assert_eq!(s.objects[0].name, "tri");
+    // The object's shape carries the CTM at definition time.
+    assert_points(&corners(&s.objects[0].shapes[0]), &[[1.0, 0.0, 5.0], [0.0, 1.0, 5.0], [0.0, 0.0, 6.0]]);
+    assert!(s.objects[0].shapes[0].emission.is_none(), "area lights in instances are ignored");
+    assert!(s.warnings.iter().any(|w| w.contains("area lights are not supported in object instances")));
+    assert_eq!(s.instances.len(), 2);
+    assert_eq!(s.instances[0].world_from_object, Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0)));
+    assert_eq!(s.instanced_triangle_count(), 2);
+    let flat = s.flatten_instances();
+    assert!(flat.objects.is_empty() && flat.instances.is_empty());
+    assert_eq!(flat.shapes.len(), 3);
+    assert_points(&corners(&flat.shapes[2]), &[[12.0, 0.0, 10.0], [10.0, 2.0, 10.0], [10.0, 0.0, 12.0]]);
+    // Object redefinition and unbalanced blocks are located.
+    assert_eq!(
+        err("WorldBegin\nObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\n"),
+        "g.pbrt:4:1: object \"a\" is already defined (at g.pbrt:2:1)"
+    );
+    assert_eq!(err("WorldBegin\nObjectBegin \"a\"\n"), "g.pbrt:2:1: ObjectBegin without matching ObjectEnd");
+    assert_eq!(err("WorldBegin\nObjectEnd\n"), "g.pbrt:2:1: ObjectEnd without matching ObjectBegin");
 }

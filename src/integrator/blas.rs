@@ -1,0 +1,162 @@
+//! Bottom-level geometry of a [`super::World`]: the shapes of the scene (or
+//! of one instanced object) split into three acceleration structures so the
+//! common case stays on the fast path:
+//!
+//! * opaque triangles: the plain triangle [`Bvh`] (no per-hit callback);
+//! * non-opaque triangles (`alpha < 1`): a second triangle BVH traversed
+//!   with [`Bvh::intersect_filtered`], which asks the alpha test per candidate;
+//! * analytic shapes (spheres, disks, cylinders): a [`BoxBvh`] over their
+//!   world boxes, whose leaves run the quadric test (and the alpha test for
+//!   non-opaque ones).
+
+use crate::accel::{BoxBvh, Bvh};
+use crate::geometry::{Aabb, Quadric, QuadricHit, Ray};
+use crate::scene::{Shape, Surface};
+
+/// A candidate hit inside one [`Blas`] (coordinates of that BLAS's space).
+#[derive(Clone, Copy, Debug)]
+pub(super) enum PrimHit {
+    /// Triangle `tri` of shape `shape`, with barycentrics of vertices 1 and 2.
+    Tri {
+        /// Global shape id.
+        shape: u32,
+        /// Triangle index in the shape's mesh.
+        tri: u32,
+        /// Barycentric weight of the second vertex.
+        b1: f32,
+        /// Barycentric weight of the third vertex.
+        b2: f32,
+    },
+    /// Analytic shape `shape`.
+    Quad {
+        /// Global shape id.
+        shape: u32,
+        /// The hit.
+        hit: QuadricHit,
+    },
+}
+
+/// The alpha hook: `test(hit, ray)` returns false to let `ray` pass through
+/// the candidate `hit` of a non-opaque shape.
+pub(super) trait AlphaTest: Fn(&PrimHit, &Ray) -> bool {}
+impl<F: Fn(&PrimHit, &Ray) -> bool> AlphaTest for F {}
+
+/// Acceleration structures over one set of shapes.
+#[derive(Clone, Debug)]
+pub(super) struct Blas {
+    tris: Bvh,
+    tri_map: Vec<(u32, u32)>,
+    cut: Bvh,
+    cut_map: Vec<(u32, u32)>,
+    analytic: BoxBvh,
+    quads: Vec<(u32, Quadric, bool)>,
+}
+
+impl Blas {
+    /// Builds over `shapes` (global shape id, shape). Shapes with `alpha <= 0`
+    /// still go in (the alpha test skips them), as pbrt does.
+    pub fn new<'s>(shapes: impl Iterator<Item = (u32, &'s Shape)>) -> Blas {
+        let (mut tris, mut tri_map, mut cut, mut cut_map) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut quads = Vec::new();
+        for (id, shape) in shapes {
+            match &shape.surface {
+                Surface::Analytic(q) => quads.push((id, **q, shape.is_opaque())),
+                Surface::Mesh => {
+                    let (t, m) = if shape.is_opaque() { (&mut tris, &mut tri_map) } else { (&mut cut, &mut cut_map) };
+                    for ti in 0..shape.mesh.len() {
+                        t.push(shape.mesh.triangle(ti));
+                        m.push((id, ti as u32));
+                    }
+                }
+            }
+        }
+        let boxes: Vec<Aabb> = quads.iter().map(|(_, q, _)| q.world_bounds()).collect();
+        Blas {
+            tris: Bvh::build(&tris),
+            tri_map,
+            cut: Bvh::build(&cut),
+            cut_map,
+            analytic: BoxBvh::build(&boxes),
+            quads,
+        }
+    }
+
+    /// Bounds of everything inside.
+    pub fn bounds(&self) -> Aabb {
+        self.tris.bounds().union(&self.cut.bounds()).union(&self.analytic.bounds())
+    }
+
+    /// True when there is nothing to hit.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty() && self.cut.is_empty() && self.analytic.is_empty()
+    }
+
+    /// Bytes held by the acceleration structures and index maps.
+    pub fn memory_bytes(&self) -> usize {
+        self.tris.memory_bytes()
+            + self.cut.memory_bytes()
+            + self.analytic.memory_bytes()
+            + (self.tri_map.len() + self.cut_map.len()) * 8
+            + self.quads.len() * std::mem::size_of::<(u32, Quadric, bool)>()
+    }
+
+    /// Closest accepted hit with `t` in `(0, t_max)`.
+    #[inline]
+    pub fn closest(&self, ray: &Ray, t_max: f32, alpha: &impl AlphaTest) -> Option<(f32, PrimHit)> {
+        let mut best = self.tris.intersect(ray, t_max).map(|h| {
+            let (shape, tri) = self.tri_map[h.prim as usize];
+            (h.t, PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 })
+        });
+        let mut t = best.map_or(t_max, |b| b.0);
+        if !self.cut.is_empty() {
+            let map = &self.cut_map;
+            let tri_hit = |h: &crate::accel::Hit| {
+                let (shape, tri) = map[h.prim as usize];
+                PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }
+            };
+            if let Some(h) = self.cut.intersect_filtered(ray, t, |h| alpha(&tri_hit(h), ray)) {
+                t = h.t;
+                best = Some((h.t, tri_hit(&h)));
+            }
+        }
+        if !self.analytic.is_empty() {
+            self.analytic.closest(ray, t, |k, tm| {
+                let (shape, q, opaque) = &self.quads[k as usize];
+                let hit = q.intersect(ray, tm)?;
+                let ph = PrimHit::Quad { shape: *shape, hit };
+                if !*opaque && !alpha(&ph, ray) {
+                    return None;
+                }
+                best = Some((hit.t, ph));
+                Some(hit.t)
+            });
+        }
+        best
+    }
+
+    /// True when an accepted hit exists with `t` in `(0, t_max)`.
+    #[inline]
+    pub fn any(&self, ray: &Ray, t_max: f32, alpha: &impl AlphaTest) -> bool {
+        if self.tris.occluded(ray, t_max) {
+            return true;
+        }
+        if !self.cut.is_empty() {
+            let map = &self.cut_map;
+            let hit = self.cut.occluded_filtered(ray, t_max, |h| {
+                let (shape, tri) = map[h.prim as usize];
+                alpha(&PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }, ray)
+            });
+            if hit {
+                return true;
+            }
+        }
+        !self.analytic.is_empty()
+            && self.analytic.any(ray, t_max, |k| {
+                let (shape, q, opaque) = &self.quads[k as usize];
+                match q.intersect(ray, t_max) {
+                    Some(hit) => *opaque || alpha(&PrimHit::Quad { shape: *shape, hit }, ray),
+                    None => false,
+                }
+            })
+    }
+}
