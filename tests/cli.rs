@@ -133,3 +133,28 @@ fn missing_scene_and_bad_flags_exit_2() {
     let (code, _, err) = eclat(&["merge", "nothing.exr", "-o", "x.exr"], dir.path());
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn info_and_radiosity_handle_instances_and_spheres() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = format!(
+        "{MINI}ObjectBegin \"quad\"\nShape \"trianglemesh\" \"point3 P\" [-1 -1 -2  1 -1 -2  1 1 -2] \"integer indices\" [0 1 2]\nObjectEnd\n\
+         ObjectInstance \"quad\"\nTranslate 0.5 0 0\nObjectInstance \"quad\"\nShape \"sphere\" \"float radius\" 0.2\n"
+    );
+    let f = write(dir.path(), "inst.pbrt", &scene);
+    let (code, out, err) = eclat(&["info", &f, "--json"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["instances"], 2);
+    assert_eq!(v["objects"][0]["name"], "quad");
+    assert_eq!(v["object_triangles"], 1);
+    assert_eq!(v["instanced_triangles"], 2);
+    assert_eq!(v["per_shape"][1]["surface"], "sphere");
+    let (code, out, err) = eclat(&["info", &f], dir.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("instances: 2 (2 instanced triangles)"), "{out}");
+    // Radiosity meshes the flattened scene (instances and the sphere's tessellation).
+    let (code, _, err) = eclat(&["radiosity", &f, "--elements", "200", "-q", "-o", "r.exr"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.path().join("r.exr").exists());
+}

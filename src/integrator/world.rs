@@ -132,8 +132,12 @@ impl<'a> World<'a> {
                 );
                 wb.grow(m.transform_point3(corner));
             }
-            // Pad for the rounding of the transform.
-            let pad = 1e-6 * wb.min.abs().max(wb.max.abs()).max_element() + 1e-7 * wb.diagonal().length();
+            // Pad for the rounding of the transform (of the corners here, and
+            // of rays into object space), relative to the largest term.
+            let scale = m.w_axis.truncate().abs().max_element()
+                + Mat3::from_mat4(m).abs().to_cols_array().iter().sum::<f32>()
+                    * b.min.abs().max(b.max.abs()).max_element();
+            let pad = 1e-5 * (wb.min.abs().max(wb.max.abs()).max_element() + scale) + 1e-6 * wb.diagonal().length();
             boxes.push(Aabb { min: wb.min - Vec3::splat(pad), max: wb.max + Vec3::splat(pad) });
             placements.push((
                 k as u32,
@@ -165,8 +169,9 @@ impl<'a> World<'a> {
         self.shapes[id as usize]
     }
 
-    /// Number of instanced objects' BLASes and bytes held by all acceleration
-    /// structures (top level, objects, instance table).
+    /// Bytes held by all acceleration structures: the scene's own BLAS, one
+    /// BLAS per object (shared by its instances), the top level and the
+    /// instance table. Meshes are not included.
     pub fn accel_memory_bytes(&self) -> usize {
         self.top.memory_bytes()
             + self.objects.iter().map(Blas::memory_bytes).sum::<usize>()

@@ -108,9 +108,11 @@ impl LightSet {
         let mut shape_light = vec![u32::MAX; scene.shapes.len()];
         let mut prim_light = Vec::with_capacity(scene.triangle_count());
         for (si, shape) in scene.shapes.iter().enumerate() {
+            // pbrt-v4 masks emission where alpha is 0: an invisible shape emits nothing.
+            let emission = shape.emission.filter(|e| !e.radiance.is_black() && shape.alpha > 0.0);
             if let Surface::Analytic(q) = &shape.surface {
                 prim_light.extend(std::iter::repeat_n(u32::MAX, shape.mesh.len()));
-                if let Some(e) = shape.emission.filter(|e| !e.radiance.is_black()) {
+                if let Some(e) = emission {
                     let l = ShapeLight::new(**q, e.radiance, e.two_sided);
                     if l.area > 0.0 && l.area.is_finite() {
                         shape_light[si] = shape_lights.len() as u32;
@@ -120,7 +122,7 @@ impl LightSet {
                 continue;
             }
             for i in 0..shape.mesh.len() {
-                let Some(e) = shape.emission.filter(|e| !e.radiance.is_black()) else {
+                let Some(e) = emission else {
                     prim_light.push(u32::MAX);
                     continue;
                 };

@@ -2,7 +2,7 @@
 
 pub mod sampling;
 
-pub use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+pub use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 
 /// An orthonormal basis around a normal `n`: local `z` is `n`.
 ///
