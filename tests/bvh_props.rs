@@ -6,6 +6,8 @@
 //!   triangle they start on, also far from the origin (1e4).
 //! * `spawn_ray_to` between the floor and the wall of a 90° corner is never
 //!   occluded by those two faces.
+//! * The filtered (alpha) traversal equals brute force over the accepted
+//!   triangles; `BoxBvh` over spheres equals brute force.
 
 use eclat::accel::Bvh;
 use eclat::geometry::{intersect_triangle, offset_ray_origin, spawn_ray_to, Ray};
@@ -263,4 +265,51 @@ fn offset_rays_leave_a_distant_mesh() {
         checked += 1;
     }
     assert!(checked > 19_000);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// The filtered traversal equals brute force over the accepted triangles
+    /// (here: even triangle indices), for closest and any hit.
+    #[test]
+    fn filtered_traversal_matches_brute_force(tris in soup(), o in vec3(15.0), d in vec3(1.0), t_max in t_max()) {
+        prop_assume!(d.length() > 1e-3);
+        let bvh = Bvh::build(&tris);
+        let ray = Ray::new(o, d);
+        let keep = |h: &eclat::accel::Hit| h.prim.is_multiple_of(2);
+        let mut best: Option<(f32, u32)> = None;
+        for (i, t) in tris.iter().enumerate().filter(|(i, _)| i.is_multiple_of(2)) {
+            if let Some((th, _, _)) = intersect_triangle(&ray, best.map_or(t_max, |b| b.0), t[0], t[1], t[2]) {
+                best = Some((th, i as u32));
+            }
+        }
+        let got = bvh.intersect_filtered(&ray, t_max, keep);
+        prop_assert_eq!(got.map(|h| h.t), best.map(|b| b.0));
+        prop_assert_eq!(bvh.occluded_filtered(&ray, t_max, keep), best.is_some());
+        prop_assert!(bvh.intersect_filtered(&ray, t_max, |_| false).is_none());
+    }
+
+    /// `BoxBvh` closest/any with an exact leaf test (spheres) equals brute force.
+    #[test]
+    fn box_bvh_matches_brute_force(
+        centres in prop::collection::vec((vec3(10.0), 0.1f32..2.0), 1..150), o in vec3(15.0), d in vec3(1.0),
+    ) {
+        prop_assume!(d.length() > 1e-3);
+        use eclat::geometry::{Quadric, QuadricKind};
+        let quads: Vec<Quadric> = centres
+            .iter()
+            .map(|&(c, r)| {
+                let m = glam::DMat4::from_translation(c.as_dvec3());
+                Quadric::new(QuadricKind::sphere(r as f64, -(r as f64), r as f64, 360.0), m, false).unwrap()
+            })
+            .collect();
+        let boxes: Vec<_> = quads.iter().map(|q| q.world_bounds()).collect();
+        let bvh = eclat::accel::BoxBvh::build(&boxes);
+        let ray = Ray::new(o, d);
+        let brute = quads.iter().filter_map(|q| q.intersect(&ray, f32::INFINITY)).map(|h| h.t).fold(f32::INFINITY, f32::min);
+        let t = bvh.closest(&ray, f32::INFINITY, |k, tm| quads[k as usize].intersect(&ray, tm).map(|h| h.t));
+        prop_assert_eq!(t, brute);
+        prop_assert_eq!(bvh.any(&ray, f32::INFINITY, |k| quads[k as usize].intersect(&ray, f32::INFINITY).is_some()), brute.is_finite());
+    }
 }

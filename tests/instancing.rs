@@ -71,6 +71,8 @@ fn instanced_scene_renders_like_its_flattened_copy() {
     // Same rays hit the same geometry up to float rounding of the
     // instance transform: only rare edge samples may differ.
     let (frac, ma, mb) = differing(&a, &b, 1e-3);
+    let identical = a.data.iter().zip(&b.data).filter(|(x, y)| x == y).count();
+    eprintln!("instanced vs hand-flattened: {identical}/{} pixels bit-identical, {frac} differ by > 1e-3 of the mean; means {ma} vs {mb}", a.data.len());
     assert!(ma > 0.01, "the image is lit");
     assert!(frac <= 0.02, "{frac} of pixels differ (means {ma} vs {mb})");
     assert!((ma - mb).abs() <= 2e-3 * ma, "means {ma} vs {mb}");

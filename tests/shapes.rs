@@ -252,10 +252,11 @@ fn irradiance_by_tracing(world: &World, p: Vec3, n: Vec3, samples: u32) -> (f64,
 
 #[test]
 fn light_and_bsdf_sampling_agree() {
-    // Ellipsoid (area sampling with the exact |det M| |M⁻ᵀn| density),
-    // partial sphere, cylinder, rotated annulus, and a point inside a sphere.
+    // Ellipsoid (area sampling with the exact |det M| |M⁻ᵀn| density), a
+    // similarity-transformed sphere (cone sampling), partial sphere, cylinder, rotated annulus, and a point inside a sphere.
     let cases = [
         ("Translate 0 0 3\nRotate 30 1 1 0\nScale 2 0.5 1\nShape \"sphere\"", Vec3::ZERO, Vec3::Z),
+        ("Translate 0.5 0 2.5\nRotate 70 0 1 0\nScale 1.5 1.5 1.5\nShape \"sphere\"", Vec3::ZERO, Vec3::Z),
         ("Translate 0 0 2\nShape \"sphere\" \"float zmax\" 0.3 \"float phimax\" 270", Vec3::ZERO, Vec3::Z),
         (
             "Translate 0 0 2\nRotate 90 1 0 0\nShape \"cylinder\" \"float zmin\" -1 \"float zmax\" 2",

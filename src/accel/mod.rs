@@ -217,7 +217,7 @@ impl Bvh {
             return None;
         }
         let wr = WatertightRay::new(ray);
-        let all = |_: &Hit| true;
+        let all = |_: f32, _: f32, _: f32, _: usize| true;
         match wr.kz {
             0 => self.closest::<0, _>(&wr, ray, t_max, all),
             1 => self.closest::<1, _>(&wr, ray, t_max, all),
@@ -230,10 +230,11 @@ impl Bvh {
     /// barycentrics and `prim`, and returns false to let the ray pass).
     /// Slower than [`Bvh::intersect`]; use it only for non-opaque geometry.
     #[inline]
-    pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
+    pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
         if self.tris.is_empty() {
             return None;
         }
+        let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
         let wr = WatertightRay::new(ray);
         match wr.kz {
             0 => self.closest::<0, _>(&wr, ray, t_max, accept),
@@ -245,10 +246,11 @@ impl Bvh {
     /// True when some candidate hit with `t` in `(0, t_max)` is kept by
     /// `accept` (see [`Bvh::intersect_filtered`]).
     #[inline]
-    pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> bool {
+    pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> bool {
         if self.tris.is_empty() {
             return false;
         }
+        let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
         let wr = WatertightRay::new(ray);
         match wr.kz {
             0 => self.any::<0, _>(&wr, ray, t_max, accept),
@@ -265,7 +267,7 @@ impl Bvh {
             return false;
         }
         let wr = WatertightRay::new(ray);
-        let all = |_: &Hit| true;
+        let all = |_: f32, _: f32, _: f32, _: usize| true;
         match wr.kz {
             0 => self.any::<0, _>(&wr, ray, t_max, all),
             1 => self.any::<1, _>(&wr, ray, t_max, all),
@@ -306,7 +308,9 @@ impl Bvh {
 
     /// Closest-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn closest<const K: usize, F: FnMut(&Hit) -> bool>(
+    /// `accept(t, b1, b2, slot)` filters candidate hits (`slot` indexes the
+    /// leaf-ordered triangle arrays); a constant `true` compiles away.
+    fn closest<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -320,7 +324,7 @@ impl Bvh {
             let first = c.index as usize;
             for (j, tri) in self.tris[first..first + c.count as usize].iter().enumerate() {
                 if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, tri[0], tri[1], tri[2]) {
-                    if accept(&Hit { t, b1, b2, prim: self.prims[first + j] }) {
+                    if accept(t, b1, b2, first + j) {
                         *best_t = t;
                         *best = Some((first + j, b1, b2));
                     }
@@ -379,7 +383,7 @@ impl Bvh {
 
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn any<const K: usize, F: FnMut(&Hit) -> bool>(
+    fn any<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -389,8 +393,7 @@ impl Bvh {
         let mut leaf = |c: pair::ChildRef| {
             let first = c.index as usize;
             self.tris[first..first + c.count as usize].iter().enumerate().any(|(j, tri)| {
-                wr.hit::<K>(t_max, tri[0], tri[1], tri[2])
-                    .is_some_and(|(t, b1, b2)| accept(&Hit { t, b1, b2, prim: self.prims[first + j] }))
+                wr.hit::<K>(t_max, tri[0], tri[1], tri[2]).is_some_and(|(t, b1, b2)| accept(t, b1, b2, first + j))
             })
         };
         if let Some(root) = self.root_leaf {
