@@ -275,3 +275,18 @@ fn light_and_bsdf_sampling_agree() {
         assert!(a > 0.0 && (a - b).abs() <= tol, "{shape}: light {a} ± {sa}, bsdf {b} ± {sb}");
     }
 }
+
+#[test]
+fn rejected_near_hits_let_the_far_side_through() {
+    // The alpha hook sees each root in order: rejecting the front of a
+    // sphere (or cylinder) returns its back.
+    let ray = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
+    let s = Quadric::new(QuadricKind::sphere(1.0, -1.0, 1.0, 360.0), DMat4::IDENTITY, false).unwrap();
+    assert_eq!(s.intersect(&ray, f32::INFINITY).map(|h| h.t), Some(4.0));
+    let back = s.intersect_where(&ray, f32::INFINITY, |h| h.p.z > 0.0).expect("far side");
+    assert_eq!((back.t, back.n.z), (6.0, 1.0));
+    assert!(s.intersect_where(&ray, f32::INFINITY, |_| false).is_none());
+    let c = Quadric::new(QuadricKind::cylinder(1.0, -1.0, 1.0, 360.0), DMat4::IDENTITY, false).unwrap();
+    let side = Ray::new(Vec3::new(-5.0, 0.0, 0.0), Vec3::X);
+    assert_eq!(c.intersect_where(&side, f32::INFINITY, |h| h.p.x > 0.0).map(|h| h.t), Some(6.0));
+}

@@ -178,6 +178,19 @@ impl QuadricKind {
     /// Object-space intersection with `o + t d`, `t` in `(0, t_max)`:
     /// `(t, point on the surface, uv)`.
     pub fn intersect(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<(f64, DVec3, Vec2)> {
+        self.intersect_where(o, d, t_max, |_, _, _| true)
+    }
+
+    /// Like [`QuadricKind::intersect`], but only hits for which
+    /// `accept(t, p, uv)` is true count: a rejected near hit lets the far
+    /// one through (alpha-masked spheres and cylinders).
+    pub fn intersect_where(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_max: f64,
+        mut accept: impl FnMut(f64, DVec3, Vec2) -> bool,
+    ) -> Option<(f64, DVec3, Vec2)> {
         match *self {
             QuadricKind::Sphere { radius: r, z_min, z_max, theta_z_min, theta_z_max, phi_max } => {
                 let a = d.length_squared();
@@ -199,7 +212,10 @@ impl QuadricKind {
                     let theta = (p.z / r).clamp(-1.0, 1.0).acos();
                     let dt = theta_z_max - theta_z_min;
                     let v = if dt != 0.0 { (theta - theta_z_min) / dt } else { 0.0 };
-                    return Some((t, p, Vec2::new((phi / phi_max) as f32, v as f32)));
+                    let uv = Vec2::new((phi / phi_max) as f32, v as f32);
+                    if accept(t, p, uv) {
+                        return Some((t, p, uv));
+                    }
                 }
                 None
             }
@@ -224,7 +240,8 @@ impl QuadricKind {
                 let r_hit = dist2.sqrt();
                 let dr = radius - inner_radius;
                 let v = if dr != 0.0 { (radius - r_hit) / dr } else { 0.0 };
-                Some((t, p, Vec2::new((phi / phi_max) as f32, v as f32)))
+                let uv = Vec2::new((phi / phi_max) as f32, v as f32);
+                accept(t, p, uv).then_some((t, p, uv))
             }
             QuadricKind::Cylinder { radius: r, z_min, z_max, phi_max } => {
                 let a = d.x * d.x + d.y * d.y;
@@ -243,7 +260,10 @@ impl QuadricKind {
                         continue;
                     }
                     let v = if z_max > z_min { (p.z - z_min) / (z_max - z_min) } else { 0.0 };
-                    return Some((t, p, Vec2::new((phi / phi_max) as f32, v as f32)));
+                    let uv = Vec2::new((phi / phi_max) as f32, v as f32);
+                    if accept(t, p, uv) {
+                        return Some((t, p, uv));
+                    }
                 }
                 None
             }
@@ -368,15 +388,35 @@ impl Quadric {
     /// Closest hit along a world ray with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<QuadricHit> {
+        self.intersect_where(ray, t_max, |_| true)
+    }
+
+    /// Closest hit along a world ray with `t` in `(0, t_max)` that `accept`
+    /// keeps (the alpha hook; every root is offered in order).
+    #[inline]
+    pub fn intersect_where(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        mut accept: impl FnMut(&QuadricHit) -> bool,
+    ) -> Option<QuadricHit> {
         let o = self.object_from_world.transform_point3(ray.o.as_dvec3());
         let d = self.object_from_world.transform_vector3(ray.d.as_dvec3());
-        let (t, p_obj, uv) = self.kind.intersect(o, d, t_max as f64)?;
-        let t = t as f32;
-        if !(t > 0.0 && t < t_max) {
-            return None;
-        }
-        let p = self.world_from_object.transform_point3(p_obj).as_vec3();
-        Some(QuadricHit { t, p, n: self.world_normal(self.kind.normal_at(p_obj)), uv })
+        let mut found = None;
+        self.kind.intersect_where(o, d, t_max as f64, |t, p_obj, uv| {
+            let t = t as f32;
+            if !(t > 0.0 && t < t_max) {
+                return false;
+            }
+            let p = self.world_from_object.transform_point3(p_obj).as_vec3();
+            let hit = QuadricHit { t, p, n: self.world_normal(self.kind.normal_at(p_obj)), uv };
+            let keep = accept(&hit);
+            if keep {
+                found = Some(hit);
+            }
+            keep
+        })?;
+        found
     }
 
     /// Uniform similarity transform: `Some((world centre, world radius))` for

@@ -122,12 +122,13 @@ impl Blas {
         if !self.analytic.is_empty() {
             self.analytic.closest(ray, t, |k, tm| {
                 let (shape, q, opaque) = &self.quads[k as usize];
-                let hit = q.intersect(ray, tm)?;
-                let ph = PrimHit::Quad { shape: *shape, hit };
-                if !*opaque && !alpha(&ph, ray) {
-                    return None;
-                }
-                best = Some((hit.t, ph));
+                let shape = *shape;
+                let hit = if *opaque {
+                    q.intersect(ray, tm)?
+                } else {
+                    q.intersect_where(ray, tm, |h| alpha(&PrimHit::Quad { shape, hit: *h }, ray))?
+                };
+                best = Some((hit.t, PrimHit::Quad { shape, hit }));
                 Some(hit.t)
             });
         }
@@ -153,9 +154,10 @@ impl Blas {
         !self.analytic.is_empty()
             && self.analytic.any(ray, t_max, |k| {
                 let (shape, q, opaque) = &self.quads[k as usize];
-                match q.intersect(ray, t_max) {
-                    Some(hit) => *opaque || alpha(&PrimHit::Quad { shape: *shape, hit }, ray),
-                    None => false,
+                if *opaque {
+                    q.intersect(ray, t_max).is_some()
+                } else {
+                    q.intersect_where(ray, t_max, |h| alpha(&PrimHit::Quad { shape: *shape, hit: *h }, ray)).is_some()
                 }
             })
     }
