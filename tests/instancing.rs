@@ -119,3 +119,13 @@ fn fractional_alpha_blocks_a_fraction_of_rays() {
     let want = 0.5 * (clear + full);
     assert!((half - want).abs() < 0.12 * want, "alpha 0.5: {half}, want about {want}");
 }
+
+#[test]
+fn example_scene_loads_cleanly() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/shapes-instances.pbrt");
+    let s = eclat::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!((s.objects.len(), s.instances.len()), (1, 9));
+    let world = eclat::integrator::World::new(&s);
+    assert_eq!(world.lights.len(), 2, "sphere and disk lights");
+}
