@@ -265,6 +265,8 @@ fn light_and_bsdf_sampling_agree() {
         ),
         ("Translate 0 0 1\nRotate 160 1 0 0\nShape \"disk\" \"float innerradius\" 0.3", Vec3::ZERO, Vec3::Z),
         ("ReverseOrientation\nShape \"sphere\" \"float radius\" 3", Vec3::new(0.5, 0.0, 0.0), Vec3::X),
+        // Stochastic alpha ½: hits are accepted half the time, light samples carry ½ L.
+        ("Translate 0 0 1\nRotate 180 1 0 0\nShape \"disk\" \"float alpha\" 0.5", Vec3::ZERO, Vec3::Z),
     ];
     for (shape, p, n) in cases {
         let s = scene(&format!("AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n{shape}\nAttributeEnd"));

@@ -20,6 +20,13 @@
 //!   out of the loop and whose axis permutation is a compile-time constant.
 //!   [`Bvh::intersect`] and [`Bvh::occluded`] give exactly the answers of a
 //!   brute-force loop over that test.
+//! * **Filtered traversal** ([`Bvh::intersect_filtered`],
+//!   [`Bvh::occluded_filtered`]): the same loops with a per-candidate accept
+//!   callback (alpha); the unfiltered queries instantiate it with a constant
+//!   `true`, which compiles away.
+//! * **Other primitives** ([`BoxBvh`]): the same builder and node layout over
+//!   bounding boxes, with caller closures as leaf tests (analytic shapes, the
+//!   top level over object instances).
 
 mod boxes;
 mod build;

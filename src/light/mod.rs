@@ -95,6 +95,11 @@ pub struct LightSet {
     pmf: Vec<f32>,
     /// Length of shadow rays toward lights at infinity (2 × scene diameter).
     far: f32,
+    /// Constant alpha of each area light (triangles, then shapes); empty
+    /// means all opaque. Light sampling scales by it: a hit on a shape of
+    /// alpha `a` is accepted with probability `a`, so both strategies see
+    /// `a L` on average (pbrt-v4 masks emission with the same test).
+    alpha: Vec<f32>,
 }
 
 impl LightSet {
@@ -106,6 +111,7 @@ impl LightSet {
         let mut lights = Vec::new();
         let mut shape_lights = Vec::new();
         let mut shape_light = vec![u32::MAX; scene.shapes.len()];
+        let (mut tri_alpha, mut shape_alpha) = (Vec::new(), Vec::new());
         let mut prim_light = Vec::with_capacity(scene.triangle_count());
         for (si, shape) in scene.shapes.iter().enumerate() {
             // pbrt-v4 masks emission where alpha is 0: an invisible shape emits nothing.
@@ -117,6 +123,7 @@ impl LightSet {
                     if l.area > 0.0 && l.area.is_finite() {
                         shape_light[si] = shape_lights.len() as u32;
                         shape_lights.push(l);
+                        shape_alpha.push(shape.alpha.min(1.0));
                     }
                 }
                 continue;
@@ -134,6 +141,7 @@ impl LightSet {
                 }
                 prim_light.push(lights.len() as u32);
                 lights.push(TriangleLight { v, n, area, radiance: e.radiance, two_sided: e.two_sided });
+                tri_alpha.push(shape.alpha.min(1.0));
             }
         }
         let others = scene.lights.iter().map(Light::new).collect();
@@ -145,6 +153,10 @@ impl LightSet {
         }
         let mut set = LightSet::with_all(lights, shape_lights, others, scene_radius(scene));
         set.shape_light = shape_light;
+        if tri_alpha.iter().chain(&shape_alpha).any(|&a| a < 1.0) {
+            tri_alpha.extend(shape_alpha);
+            set.alpha = tri_alpha;
+        }
         (set, prim_light)
     }
 
@@ -192,7 +204,17 @@ impl LightSet {
         }
         let infinite =
             others.iter().enumerate().filter(|(_, l)| matches!(l, Light::Infinite(_))).map(|(k, _)| k).collect();
-        LightSet { lights, shapes, shape_light: Vec::new(), others, infinite, cdf, pmf, far: 4.0 * radius }
+        LightSet {
+            lights,
+            shapes,
+            shape_light: Vec::new(),
+            others,
+            infinite,
+            cdf,
+            pmf,
+            far: 4.0 * radius,
+            alpha: Vec::new(),
+        }
     }
 
     /// Number of lights (area triangles, analytic shapes and the others).
@@ -313,6 +335,7 @@ impl LightSet {
                 if radiance.is_black() || !(pdf > 0.0) {
                     return None;
                 }
+                let radiance = radiance * self.alpha.get(i).copied().unwrap_or(1.0);
                 return Some(LightSample { p: ss.p, n: ss.n, wi, dist, radiance, pdf, is_delta: false });
             }
             let light = &self.others[i - self.lights.len() - self.shapes.len()];
@@ -348,6 +371,7 @@ impl LightSet {
             return None;
         }
         let pdf = self.pmf[i] * dist2 / (cos.abs() * l.area);
+        let radiance = radiance * self.alpha.get(i).copied().unwrap_or(1.0);
         Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false })
     }
 }
