@@ -81,6 +81,18 @@ impl Blas {
         }
     }
 
+    /// True when the BLAS holds opaque triangles only (no alpha, no analytic
+    /// shapes): [`Blas::opaque_triangles`] answers every query.
+    pub fn is_triangles_only(&self) -> bool {
+        self.cut.is_empty() && self.analytic.is_empty()
+    }
+
+    /// The opaque-triangle BVH and, per BVH triangle, `(shape, triangle)`.
+    #[inline]
+    pub fn opaque_triangles(&self) -> (&Bvh, &[(u32, u32)]) {
+        (&self.tris, &self.tri_map)
+    }
+
     /// Bounds of everything inside.
     pub fn bounds(&self) -> Aabb {
         self.tris.bounds().union(&self.cut.bounds()).union(&self.analytic.bounds())

@@ -52,6 +52,9 @@ pub struct World<'a> {
     placement_ids: Vec<u32>,
     /// Top level over `placements`.
     tlas: BoxBvh,
+    /// Only opaque triangles and no instances: queries go straight to the
+    /// triangle BVH, whose triangle order is then the global shape-major order.
+    triangles_only: bool,
     /// All lights: area triangles and shapes, point, spot, distant and environment lights.
     pub lights: LightSet,
     /// BSDF of each material (no textures yet).
@@ -160,7 +163,21 @@ impl<'a> World<'a> {
         let (lights, prim_light) = LightSet::from_scene(scene);
         let bsdfs = scene.materials.iter().map(|m| m.material.bsdf()).collect();
         let (placement_ids, placements): (Vec<u32>, Vec<Placement>) = placements.into_iter().unzip();
-        World { scene, top, shapes, tri_offset, prim_light, objects, placements, placement_ids, tlas, lights, bsdfs }
+        let triangles_only = top.is_triangles_only() && tlas.is_empty();
+        World {
+            scene,
+            top,
+            shapes,
+            tri_offset,
+            prim_light,
+            objects,
+            placements,
+            placement_ids,
+            tlas,
+            triangles_only,
+            lights,
+            bsdfs,
+        }
     }
 
     /// Shape by global shape id (see [`SurfaceHit::shape`]).
@@ -210,6 +227,12 @@ impl<'a> World<'a> {
     /// Closest intersection along `ray` with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceHit> {
+        if self.triangles_only {
+            let (bvh, map) = self.top.opaque_triangles();
+            let h = bvh.intersect(ray, t_max)?;
+            let (shape, tri) = map[h.prim as usize];
+            return Some(self.world_triangle_hit(h.t, shape, tri, h.b1, h.b2, h.prim));
+        }
         let alpha = |h: &PrimHit, r: &Ray| self.alpha_passes(h, r);
         let mut best = self.top.closest(ray, t_max, &alpha).map(|(t, h)| (t, h, u32::MAX));
         if !self.tlas.is_empty() {
@@ -232,6 +255,9 @@ impl<'a> World<'a> {
     /// True when something blocks `ray` within `(0, t_max)`.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        if self.triangles_only {
+            return self.top.opaque_triangles().0.occluded(ray, t_max);
+        }
         let alpha = |h: &PrimHit, r: &Ray| self.alpha_passes(h, r);
         if self.top.any(ray, t_max, &alpha) {
             return true;
@@ -245,6 +271,34 @@ impl<'a> World<'a> {
                 );
                 self.objects[pl.object as usize].any(&r, t_max, &alpha)
             })
+    }
+
+    /// Hit record on triangle `tri` of scene shape `shape` (global triangle `prim`).
+    #[inline(always)]
+    fn world_triangle_hit(&self, t: f32, shape: u32, tri: u32, b1: f32, b2: f32, prim: u32) -> SurfaceHit {
+        let s = self.shapes[shape as usize];
+        let mesh = &s.mesh;
+        let [ia, ib, ic] = mesh.indices[tri as usize];
+        let (a, b, c) = (mesh.positions[ia as usize], mesh.positions[ib as usize], mesh.positions[ic as usize]);
+        let b0 = 1.0 - b1 - b2;
+        let p = a * b0 + b * b1 + c * b2;
+        let mut ng = (b - a).cross(c - a).normalize_or_zero();
+        let ns = if mesh.normals.is_empty() {
+            ng
+        } else {
+            let n = mesh.normals[ia as usize] * b0 + mesh.normals[ib as usize] * b1 + mesh.normals[ic as usize] * b2;
+            let n = n.normalize_or_zero();
+            if n.dot(ng) < 0.0 {
+                ng = -ng;
+            }
+            if n == Vec3::ZERO {
+                ng
+            } else {
+                n
+            }
+        };
+        let uv = tri_uv(s, tri, b1, b2);
+        SurfaceHit { p, t, ng, ns, uv, prim, light: self.prim_light[prim as usize], shape, instance: u32::MAX }
     }
 
     /// Full hit record from a candidate (`placement` = `u32::MAX` for the
@@ -262,33 +316,30 @@ impl<'a> World<'a> {
                 SurfaceHit { p, t, ng: n, ns: n, uv: hit.uv, prim: u32::MAX, light, shape, instance }
             }
             PrimHit::Tri { shape, tri, b1, b2 } => {
+                let Some(pl) = pl else {
+                    return self.world_triangle_hit(t, shape, tri, b1, b2, self.tri_offset[shape as usize] + tri);
+                };
+                // Instanced: vertices to world space, normals by the inverse
+                // transpose; a mirroring placement reverses the winding.
                 let s = self.shapes[shape as usize];
                 let mesh = &s.mesh;
                 let [ia, ib, ic] = mesh.indices[tri as usize];
-                let (mut a, mut b, mut c) =
-                    (mesh.positions[ia as usize], mesh.positions[ib as usize], mesh.positions[ic as usize]);
-                if let Some(pl) = pl {
-                    a = pl.world_from_object.transform_point3(a);
-                    b = pl.world_from_object.transform_point3(b);
-                    c = pl.world_from_object.transform_point3(c);
-                }
+                let m = &pl.world_from_object;
+                let (a, b, c) = (
+                    m.transform_point3(mesh.positions[ia as usize]),
+                    m.transform_point3(mesh.positions[ib as usize]),
+                    m.transform_point3(mesh.positions[ic as usize]),
+                );
                 let b0 = 1.0 - b1 - b2;
                 let p = a * b0 + b * b1 + c * b2;
-                let mut ng = (b - a).cross(c - a).normalize_or_zero();
-                if let Some(pl) = pl {
-                    ng *= pl.det_sign;
-                }
+                let mut ng = (b - a).cross(c - a).normalize_or_zero() * pl.det_sign;
                 let ns = if mesh.normals.is_empty() {
                     ng
                 } else {
                     let n = mesh.normals[ia as usize] * b0
                         + mesh.normals[ib as usize] * b1
                         + mesh.normals[ic as usize] * b2;
-                    let n = match pl {
-                        None => n,
-                        Some(pl) => pl.normal * n,
-                    };
-                    let n = n.normalize_or_zero();
+                    let n = (pl.normal * n).normalize_or_zero();
                     if n.dot(ng) < 0.0 {
                         ng = -ng;
                     }
@@ -299,14 +350,7 @@ impl<'a> World<'a> {
                     }
                 };
                 let uv = tri_uv(s, tri, b1, b2);
-                let (prim, light) = match pl {
-                    None => {
-                        let g = self.tri_offset[shape as usize] + tri;
-                        (g, self.prim_light[g as usize])
-                    }
-                    Some(_) => (u32::MAX, u32::MAX),
-                };
-                SurfaceHit { p, t, ng, ns, uv, prim, light, shape, instance }
+                SurfaceHit { p, t, ng, ns, uv, prim: u32::MAX, light: u32::MAX, shape, instance }
             }
         }
     }
