@@ -233,6 +233,12 @@ impl<'a> World<'a> {
             let (shape, tri) = map[h.prim as usize];
             return Some(self.world_triangle_hit(h.t, shape, tri, h.b1, h.b2, h.prim));
         }
+        self.intersect_general(ray, t_max)
+    }
+
+    /// [`World::intersect`] with alpha, analytic shapes and instances.
+    #[inline(never)]
+    fn intersect_general(&self, ray: &Ray, t_max: f32) -> Option<SurfaceHit> {
         let alpha = |h: &PrimHit, r: &Ray| self.alpha_passes(h, r);
         let mut best = self.top.closest(ray, t_max, &alpha).map(|(t, h)| (t, h, u32::MAX));
         if !self.tlas.is_empty() {
@@ -258,6 +264,12 @@ impl<'a> World<'a> {
         if self.triangles_only {
             return self.top.opaque_triangles().0.occluded(ray, t_max);
         }
+        self.occluded_general(ray, t_max)
+    }
+
+    /// [`World::occluded`] with alpha, analytic shapes and instances.
+    #[inline(never)]
+    fn occluded_general(&self, ray: &Ray, t_max: f32) -> bool {
         let alpha = |h: &PrimHit, r: &Ray| self.alpha_passes(h, r);
         if self.top.any(ray, t_max, &alpha) {
             return true;
@@ -297,7 +309,11 @@ impl<'a> World<'a> {
                 n
             }
         };
-        let uv = tri_uv(s, tri, b1, b2);
+        let uv = if mesh.uvs.is_empty() {
+            Vec2::new(b1 + b2, b2)
+        } else {
+            mesh.uvs[ia as usize] * b0 + mesh.uvs[ib as usize] * b1 + mesh.uvs[ic as usize] * b2
+        };
         SurfaceHit { p, t, ng, ns, uv, prim, light: self.prim_light[prim as usize], shape, instance: u32::MAX }
     }
 
@@ -373,7 +389,7 @@ impl<'a> World<'a> {
 }
 
 /// Interpolated uv of triangle `tri` of `s` (pbrt's default per-triangle uvs without mesh uvs).
-#[inline]
+#[inline(always)]
 fn tri_uv(s: &Shape, tri: u32, b1: f32, b2: f32) -> Vec2 {
     let mesh = &s.mesh;
     if mesh.uvs.is_empty() {
