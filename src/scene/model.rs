@@ -319,7 +319,8 @@ impl Scene {
 
     /// A copy with every instance replaced by world-space copies of its
     /// object's shapes (appended after [`Scene::shapes`]); no objects or
-    /// instances remain. Renders the same image as `self`.
+    /// instances remain. Renders the same image as `self` up to the float
+    /// rounding of the instance transforms (tested).
     pub fn flatten_instances(&self) -> Scene {
         let mut flat = Scene { objects: Vec::new(), instances: Vec::new(), ..self.clone() };
         flat.shapes.extend(self.instance_shapes());
