@@ -41,7 +41,14 @@ fn plane_scene(eye: Vec3, target: Vec3, res: u32, spp: u32, lights: Vec<LightDes
         ..Default::default()
     };
     Scene {
-        shapes: vec![Shape { mesh, material: 0, emission: None, origin: "plane".into() }],
+        shapes: vec![Shape {
+            mesh,
+            material: 0,
+            emission: None,
+            origin: "plane".into(),
+            surface: eclat::scene::Surface::Mesh,
+            alpha: 1.0,
+        }],
         materials: vec![NamedMaterial {
             name: "plane".into(),
             material: Material::Diffuse { reflectance: Rgb::splat(RHO) },
@@ -398,12 +405,12 @@ fn light_bvh_matches_power_selection_with_lower_variance() {
         s.integrator.kind = IntegratorKind::Direct;
         s.integrator.light_sampler = sampler;
         s.materials.push(NamedMaterial { name: "lamp".into(), material: Material::Diffuse { reflectance: Rgb::ZERO } });
-        s.shapes.push(Shape {
-            mesh: emitters.clone(),
-            material: 1,
-            emission: Some(AreaEmission { radiance: Rgb::splat(50.0), two_sided: false }),
-            origin: "lamps".into(),
-        });
+        s.shapes.push(Shape::from_mesh(
+            emitters.clone(),
+            1,
+            Some(AreaEmission { radiance: Rgb::splat(50.0), two_sided: false }),
+            "lamps".into(),
+        ));
         channel(&render_scene(&s).resolve(), 0)
     };
     let stats = |sampler| {

@@ -5,6 +5,7 @@
 //! `L = Le + R Le + R² Le + …` — into caller-provided layers.
 
 mod bdpt;
+mod blas;
 mod direct;
 mod path;
 mod world;
@@ -12,7 +13,7 @@ mod world;
 pub use bdpt::{BdptIntegrator, BdptScratch, SplatTarget};
 pub use direct::DirectIntegrator;
 pub use path::PathIntegrator;
-pub use world::{SurfaceHit, World};
+pub use world::{alpha_hash, SurfaceHit, World};
 
 use crate::geometry::Ray;
 use crate::sampler::SampleStream;

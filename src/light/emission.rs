@@ -2,8 +2,9 @@
 //! integrators that trace paths from the lights (bidirectional path tracing).
 //!
 //! Supported: area triangles (uniform point, cosine-weighted direction),
-//! point lights (uniform sphere) and spot lights (uniform cone). Distant and
-//! infinite lights have no emission sampling here;
+//! point lights (uniform sphere) and spot lights (uniform cone). Distant,
+//! infinite and analytic-shape lights and lights with fractional alpha have
+//! no emission sampling here;
 //! [`LightSet::supports_emission`] tells callers to use another integrator.
 
 use super::{analytic::smooth_step, Light, LightSet};
@@ -45,7 +46,9 @@ fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
 impl LightSet {
     /// True when every light can be sampled by [`LightSet::sample_emission`].
     pub fn supports_emission(&self) -> bool {
-        self.others.iter().all(|l| matches!(l, Light::Point { .. } | Light::Spot { .. }))
+        self.shapes.is_empty()
+            && self.alpha.iter().all(|&a| a >= 1.0)
+            && self.others.iter().all(|l| matches!(l, Light::Point { .. } | Light::Spot { .. }))
     }
 
     /// Chooses a light by power with `u_light`, a point on it with `u_pos` and
@@ -89,8 +92,8 @@ impl LightSet {
                     delta_pos: false,
                 }
             }
-            None => match &self.others[i - self.lights.len()] {
-                Light::Point { p, i: intensity } => EmissionSample {
+            None => match self.others.get(i - self.lights.len() - self.shapes.len()) {
+                Some(Light::Point { p, i: intensity }) => EmissionSample {
                     light: i as u32,
                     p: *p,
                     n: Vec3::ZERO,
@@ -100,7 +103,7 @@ impl LightSet {
                     pdf_dir: 0.25 * FRAC_1_PI,
                     delta_pos: true,
                 },
-                Light::Spot { p, axis, i: intensity, cos_start, cos_end } => {
+                Some(Light::Spot { p, axis, i: intensity, cos_start, cos_end }) => {
                     let local = uniform_cone(u_dir, *cos_end);
                     let w = Frame::from_normal(*axis).to_world(local).normalize();
                     EmissionSample {
@@ -131,9 +134,9 @@ impl LightSet {
                 let pdf_dir = if l.two_sided { 0.5 * cos.abs() * FRAC_1_PI } else { cos.max(0.0) * FRAC_1_PI };
                 (pmf / l.area, pdf_dir)
             }
-            None => match &self.others[i - self.lights.len()] {
-                Light::Point { .. } => (pmf, 0.25 * FRAC_1_PI),
-                Light::Spot { axis, cos_end, .. } => {
+            None => match self.others.get(i - self.lights.len() - self.shapes.len()) {
+                Some(Light::Point { .. }) => (pmf, 0.25 * FRAC_1_PI),
+                Some(Light::Spot { axis, cos_end, .. }) => {
                     let pdf = if axis.dot(w) >= *cos_end { 1.0 / (2.0 * PI * (1.0 - cos_end)) } else { 0.0 };
                     (pmf, pdf)
                 }
@@ -144,7 +147,7 @@ impl LightSet {
 
     /// True when light `i` is a point or spot light.
     pub fn is_delta_position(&self, i: u32) -> bool {
-        (i as usize) >= self.lights.len()
+        (i as usize) >= self.lights.len() + self.shapes.len()
     }
 }
 

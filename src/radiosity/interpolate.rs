@@ -331,7 +331,14 @@ mod tests {
         let indices = if poly.len() == 4 { vec![[0, 1, 2], [0, 2, 3]] } else { vec![[0, 1, 2]] };
         let mesh = TriangleMesh { positions: poly.to_vec(), indices, ..Default::default() };
         let scene = Scene {
-            shapes: vec![Shape { mesh, material: 0, emission: None, origin: "test".into() }],
+            shapes: vec![Shape {
+                mesh,
+                material: 0,
+                emission: None,
+                origin: "test".into(),
+                surface: crate::scene::Surface::Mesh,
+                alpha: 1.0,
+            }],
             materials: vec![NamedMaterial {
                 name: "m".into(),
                 material: Material::Diffuse { reflectance: Rgb::splat(0.5) },
@@ -343,6 +350,8 @@ mod tests {
             lights: vec![],
             warnings: vec![],
             textures: Default::default(),
+            objects: vec![],
+            instances: vec![],
         };
         RadiosityMesh::build(&scene, crate::radiosity::Subdivision::MaxArea(max_area)).unwrap()
     }

@@ -215,6 +215,6 @@ impl Vertex {
             return Rgb::ZERO;
         }
         let w = (toward.p - self.p).normalize_or_zero();
-        world.lights.get(self.light).radiance_toward(w)
+        world.lights.emitted(self.light, self.ng, w)
     }
 }
