@@ -20,7 +20,7 @@ fn hierarchical(scene: &Scene, opts: &HierarchicalOptions) -> HierarchicalSoluti
 fn uniform_enclosure_is_e_over_one_minus_rho() {
     let (rho, e) = (0.6f32, 1.0f32);
     let scene = furnace_scene(rho, e, 8, 1, 5, 1);
-    let opts = HierarchicalOptions { bf_epsilon: 0.01, min_area: 0.01, tolerance: 1e-7, ..Default::default() };
+    let opts = HierarchicalOptions { bf_epsilon: 0.003, min_area: 0.01, tolerance: 1e-7, ..Default::default() };
     let sol = hierarchical(&scene, &opts);
     let (mesh, b) = sol.leaf_mesh();
     assert!(mesh.len() > 12, "the solve must refine ({} leaves)", mesh.len());
@@ -44,7 +44,7 @@ fn floor_emitting_cube_matches_classical() {
     ground.emission = Some(eclat::scene::AreaEmission { radiance: Rgb::splat(1.0), two_sided: false });
     walls.emission = None;
     scene.shapes = vec![ground, walls];
-    let opts = HierarchicalOptions { bf_epsilon: 2e-3, min_area: 1e-3, tolerance: 1e-7, ..Default::default() };
+    let opts = HierarchicalOptions { bf_epsilon: 0.02, min_area: 1e-3, tolerance: 1e-7, ..Default::default() };
     let sol = hierarchical(&scene, &opts);
     let (hm, hb) = sol.leaf_mesh();
     let fine = RadiosityMesh::build(&scene, Subdivision::Elements(6 * 144)).unwrap();
@@ -84,7 +84,7 @@ fn cornell() -> Scene {
 #[test]
 fn hierarchical_is_deterministic_across_thread_counts() {
     let scene = cornell();
-    let opts = HierarchicalOptions { bf_epsilon: 5e-3, min_area: 1e-3, ..Default::default() };
+    let opts = HierarchicalOptions { bf_epsilon: 0.1, min_area: 1e-3, ..Default::default() };
     let run = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| hierarchical(&scene, &opts))

@@ -19,6 +19,8 @@ pub struct Link {
     pub f: f32,
     /// Visible fraction (0 occluded, 1 visible, between: partial).
     pub v: f32,
+    /// The factor without visibility.
+    pub fu: f32,
     /// Spread (max − min) of the unoccluded point-to-polygon factor over the
     /// receiver's quadrature points: how much the leaves below the receiver
     /// would see differently.
@@ -48,22 +50,29 @@ impl LinkContext<'_> {
             return None;
         }
         let (f, df) = area_averaged_factor(r, s);
-        if !(f > 0.0) {
+        // Keep links whose average is 0 but whose spread is not: the source's
+        // plane cuts the receiver, part of which does see it.
+        if !(f > 0.0 || df > 0.0) {
             return None;
         }
         let v = self.visibility(recv, src);
-        Some(Link { recv, src, f: f * v, v, df })
+        Some(Link { recv, src, f: f * v, v, fu: f, df })
     }
 
     /// Fraction of `rays` shadow rays between stratified points on both nodes
     /// that are unoccluded; the points are a deterministic function of the
     /// node pair and the seed.
     fn visibility(&self, recv: u32, src: u32) -> f32 {
-        let n = self.rays;
-        if n == 0 {
+        if self.rays == 0 {
             return 1.0;
         }
         let (r, s) = (&self.h.nodes[recv as usize], &self.h.nodes[src as usize]);
+        // Coarse links are few but carry much energy, and a wrong "occluded"
+        // there starves everything downstream of light (and so of
+        // refinement): they get more rays, 64 between two input patches,
+        // halving per level down to the base count.
+        let levels = (r.level as u32 + s.level as u32).min(6);
+        let n = self.rays.max(64 >> levels);
         let key = mix64(self.seed ^ mix64(((recv as u64) << 32) | src as u64));
         let side = (n as f32).sqrt().ceil() as u32;
         let unit = |h: u64| (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32);
@@ -136,7 +145,16 @@ fn area_averaged_factor(r: &Node, s: &Node) -> (f32, f32) {
             }
         }
     }
-    ((sum / count as f64) as f32, (hi - lo) as f32)
+    // The spread also looks at the corners (pulled in by 2 % to stay off
+    // shared edges), so a receiver cut by the source's plane — whose
+    // quadrature points may all lie behind it — is still refined.
+    let mean = sum / count as f64;
+    for &c in r.polygon() {
+        let v = point_to_polygon(c + 0.02 * (r.center - c), r.normal, poly);
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    (mean as f32, (hi - lo) as f32)
 }
 
 /// Points on `[0, 1]` with equal weights: the 2-point Gauss–Legendre rule
@@ -150,6 +168,21 @@ fn gauss(order: usize) -> &'static [(f32, f32)] {
     } else {
         &M4
     }
+}
+
+/// Gathered radiance at the receiver's centre from `s` as one node
+/// (`F B_s`) and from its children (`Σ F_c B_c`), unoccluded: their
+/// difference is what splitting the source would change.
+pub(super) fn source_split_change(h: &Hierarchy, b: &[crate::spectrum::Rgb], r: &Node, s: u32) -> f32 {
+    let node = &h.nodes[s as usize];
+    let whole = point_to_polygon(r.center, r.normal, node.polygon()) as f32 * b[s as usize].max_component();
+    let parts: f32 = h
+        .children(s)
+        .map(|c| {
+            point_to_polygon(r.center, r.normal, h.nodes[c as usize].polygon()) as f32 * b[c as usize].max_component()
+        })
+        .sum();
+    (parts - whole).abs()
 }
 
 /// Which end of a link to split.
@@ -167,12 +200,16 @@ pub(super) enum Split {
 ///   `ρ · B_src · ΔF`, ΔF the factor's spread over the receiver → split the
 ///   receiver;
 /// * the receiver sees the source's average radiance: error
-///   `ρ · ΔB_src · F`, ΔB the spread of the source's children (known once
-///   the source was refined for its own links) → split the source;
+///   `ρ · |Σ_c F_c B_c − F B|` over the source's children `c` (known once
+///   the source was refined for its own links; `db_src` is that
+///   difference), which catches radiance that varies with the kernel, such
+///   as a bright spot seen more directly than the rest → split the source;
 /// * partial visibility (a shadow boundary crosses the link): error up to
 ///   `ρ · B_src · F` → split the larger node.
 ///
-/// Nodes at or below `min_area` are not split; occluded links stay.
+/// Nodes at or below `min_area` are not split. A link whose rays were all
+/// blocked is refined like a partial one (a few rays cannot prove a large
+/// link fully occluded).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn oracle(
     r: &Node,
@@ -184,11 +221,10 @@ pub(super) fn oracle(
     epsilon: f32,
     min_area: f32,
 ) -> Split {
-    if link.v == 0.0 {
-        return Split::Keep;
-    }
-    let f = link.f / link.v;
+    let f = link.fu;
     let (can_r, can_s) = (r.area > min_area, s.area > min_area || !s.is_leaf());
+    // Partial (or, from a few rays, apparently full) occlusion: a shadow
+    // boundary may cross the link; refine while it matters.
     if link.v < 1.0 && rho * b_src * f > epsilon {
         return match (can_r, can_s) {
             (true, true) if r.area >= s.area => Split::Receiver,
@@ -200,7 +236,16 @@ pub(super) fn oracle(
     if can_r && rho * b_src * link.df > epsilon {
         return Split::Receiver;
     }
-    if can_s && rho * db_src * f > epsilon {
+    // Hanrahan's BF criterion: the transported radiance itself.
+    if rho * b_src * f > epsilon {
+        return match (can_r, can_s) {
+            (true, true) if r.area >= s.area => Split::Receiver,
+            (true, false) => Split::Receiver,
+            (_, true) => Split::Source,
+            _ => Split::Keep,
+        };
+    }
+    if can_s && rho * db_src > epsilon {
         return Split::Source;
     }
     Split::Keep

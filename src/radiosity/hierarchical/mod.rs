@@ -5,7 +5,7 @@
 //! ([`tree`]), and energy travels along **links** between nodes at whatever
 //! level is accurate enough: a link is split (its larger node subdivided)
 //! while the BF oracle `ρ · B_source · F̂` exceeds `bf_epsilon` (relative to
-//! the brightest emitter) and the node is larger than `min_area`, so large
+//! the scene's mean radiance) and the node is larger than `min_area`, so large
 //! distant or dim interactions stay at coarse levels and the number of links
 //! grows about linearly with the number of leaves.
 //!
@@ -41,8 +41,8 @@ use std::time::Instant;
 /// Settings of a hierarchical solve.
 #[derive(Clone, Copy, Debug)]
 pub struct HierarchicalOptions {
-    /// Refine links whose estimated transported radiance exceeds this
-    /// fraction of the brightest emitted radiance.
+    /// Refine links whose estimated radiance error exceeds this fraction of
+    /// the scene's mean radiance (area-weighted over all surfaces).
     pub bf_epsilon: f32,
     /// Nodes of at most this area (scene units²) are not subdivided.
     pub min_area: f32,
@@ -193,7 +193,6 @@ pub fn solve_hierarchical(
     let bvh = Bvh::build(&tris);
     let le_max = hierarchy.emission.iter().map(|e| e.max_component()).fold(0.0f32, f32::max);
     let scale = if le_max > 0.0 { le_max } else { 1.0 };
-    let epsilon = opts.bf_epsilon * scale;
     let emitted_power: f64 = (0..hierarchy.roots)
         .map(|i| hierarchy.nodes[i].area as f64 * hierarchy.emission[i].max_component() as f64)
         .sum::<f64>()
@@ -229,6 +228,17 @@ pub fn solve_hierarchical(
         if pass >= opts.max_refinements {
             break;
         }
+        // ε is relative to the mean radiance of the scene (area-weighted over
+        // the patches, emitters included): errors are judged against what
+        // the surfaces actually show, not against a small bright light.
+        let (mut sum, mut area) = (0.0f64, 0.0f64);
+        for i in 0..sol.hierarchy.roots {
+            let a = sol.hierarchy.nodes[i].area as f64;
+            sum += a * sol.radiance[i].max_component() as f64;
+            area += a;
+        }
+        let mean = if area > 0.0 { (sum / area) as f32 } else { 0.0 };
+        let epsilon = opts.bf_epsilon * if mean > 0.0 { mean } else { scale };
         split = refine(&mut sol, &bvh, opts, epsilon);
         if split == 0 {
             break;
@@ -342,23 +352,6 @@ fn push_pull_rec(
     b
 }
 
-/// Spread (max − min, largest channel) of the radiance of node `i`'s
-/// children; 0 for a leaf.
-fn spread(h: &Hierarchy, b: &[Rgb], i: u32) -> f32 {
-    let mut lo = f32::INFINITY;
-    let mut hi = f32::NEG_INFINITY;
-    for c in h.children(i) {
-        let v = b[c as usize].max_component();
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if hi >= lo {
-        hi - lo
-    } else {
-        0.0
-    }
-}
-
 /// One refinement pass: evaluates the oracle on every link, subdivides the
 /// chosen nodes (in node order) and replaces split links by links to the
 /// children. Returns the number of split links.
@@ -371,7 +364,11 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
             .map(|l| {
                 let (r, s) = (&h.nodes[l.recv as usize], &h.nodes[l.src as usize]);
                 let rho = h.reflectance[r.patch as usize].max_component();
-                let db = spread(h, b, l.src);
+                let db = if h.nodes[l.src as usize].is_leaf() {
+                    0.0
+                } else {
+                    link::source_split_change(h, b, r, l.src) * l.v.max(0.25)
+                };
                 oracle(r, s, l, rho, b[l.src as usize].max_component(), db, epsilon, opts.min_area)
             })
             .collect()
