@@ -97,7 +97,15 @@ fn parallel_general(x: [f64; 2], y: [f64; 2], xi: [f64; 2], eta: [f64; 2], c: f6
 fn quad(c: [Vec3; 4], name: &str) -> Shape {
     let mesh =
         TriangleMesh { positions: c.to_vec(), normals: vec![], uvs: vec![], indices: vec![[0, 1, 2], [0, 2, 3]] };
-    Shape { mesh, material: 0, emission: None, origin: name.into(), surface: eclat::scene::Surface::Mesh, alpha: 1.0 }
+    Shape {
+        mesh,
+        material: 0,
+        emission: None,
+        origin: name.into(),
+        surface: eclat::scene::Surface::Mesh,
+        alpha: 1.0,
+        alpha_texture: None,
+    }
 }
 
 /// Axis-aligned rectangle `[x0,x1]×[y0,y1]` at height `z`, facing `+z` (up) or `−z`.
@@ -218,6 +226,7 @@ fn triangle_patches_match_quads() {
             origin: name.into(),
             surface: eclat::scene::Surface::Mesh,
             alpha: 1.0,
+            alpha_texture: None,
         }
     };
     let shapes = vec![rect_z(0.0, 1.0, 0.0, 1.0, 0.0, true, "S"), tri([a, c, b], "T1"), tri([a, d, c], "T2")];

@@ -110,6 +110,7 @@ fn mirror_reflects_emitter_scaled_by_reflectance() {
                 origin: "mirror".into(),
                 surface: eclat::scene::Surface::Mesh,
                 alpha: 1.0,
+                alpha_texture: None,
             },
             Shape {
                 mesh: quad(-2.0, 100.0, false),
@@ -118,6 +119,7 @@ fn mirror_reflects_emitter_scaled_by_reflectance() {
                 origin: "light".into(),
                 surface: eclat::scene::Surface::Mesh,
                 alpha: 1.0,
+                alpha_texture: None,
             },
         ];
         scene.camera.fov_degrees = 40.0;

@@ -48,6 +48,7 @@ fn plane_scene(eye: Vec3, target: Vec3, res: u32, spp: u32, lights: Vec<LightDes
             origin: "plane".into(),
             surface: eclat::scene::Surface::Mesh,
             alpha: 1.0,
+            alpha_texture: None,
         }],
         materials: vec![NamedMaterial {
             name: "plane".into(),

@@ -36,6 +36,7 @@ fn quad_scene(facing: bool, emission: Option<AreaEmission>) -> Scene {
             origin: "quad".into(),
             surface: eclat::scene::Surface::Mesh,
             alpha: 1.0,
+            alpha_texture: None,
         }],
         materials: vec![NamedMaterial {
             name: "grey".into(),

@@ -483,3 +483,45 @@ fn tga_and_jpeg_imagemaps() {
     let want = Rgb::new(1.0, srgb_decode(32768.0 / 65535.0), 0.0);
     assert!(close(at(&s, 0.5, 0.5), want, 1e-6), "{:?}", at(&s, 0.5, 0.5));
 }
+
+/// `texture alpha` cut-outs: a black veil that exactly fills the view, with
+/// a 4×4 checkerboard opacity (0 / 1), in front of the grey quad. Half the
+/// image sees through (0.6), half is black: mean 0.3. A constant 0.5
+/// opacity texture is stochastic transparency with the same mean. (The
+/// quad emits 0.6 itself, so the veil's shadow does not matter.)
+#[test]
+fn alpha_texture_cuts_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = format!(
+        "AttributeBegin\nMaterial \"diffuse\" \"rgb reflectance\" [0 0 0]\n\
+         AreaLightSource \"diffuse\" \"rgb L\" [0.6 0.6 0.6]\n{QUAD}AttributeEnd\n"
+    );
+    let veil = |tex: &str| {
+        format!(
+            "{tex}AttributeBegin\nMaterial \"diffuse\" \"rgb reflectance\" [0 0 0]\n\
+             Shape \"trianglemesh\" \"point3 P\" [-0.5 -0.5 0.5 0.5 -0.5 0.5 0.5 0.5 0.5 -0.5 0.5 0.5] \
+             \"integer indices\" [0 1 2 0 2 3] \"point2 uv\" [0 0 1 0 1 1 0 1] \"texture alpha\" \"a\"\n\
+             AttributeEnd\n{base}"
+        )
+    };
+    let checks = "Texture \"a\" \"float\" \"checkerboard\" \"float uscale\" 4 \"float vscale\" 4 \
+                  \"float tex1\" 0 \"float tex2\" 1\n";
+    let scene = load_ok(dir.path(), &veil(checks));
+    assert!(scene.shapes[0].alpha_texture.is_some(), "the veil has an alpha texture");
+    assert!(!scene.warnings.iter().any(|w| w.contains("alpha")), "{:?}", scene.warnings);
+    let v = render_green(&scene);
+    let (mean, se) = mean_and_stderr(&v);
+    eprintln!("checkerboard cut-out: {mean:.4} ± {se:.4}");
+    assert!((mean - 0.3).abs() < 5.0 * se + 2e-3, "mean {mean} ± {se}, expected 0.3");
+    // Pixels inside a cell are either fully open or fully covered.
+    let mixed = v.iter().filter(|&&x| x > 0.05 && x < 0.55).count();
+    assert!(mixed < v.len() / 8, "{mixed} of {} pixels neither open nor covered", v.len());
+    let half = "Texture \"a\" \"float\" \"constant\" \"float value\" 0.5\n";
+    let (m2, se2) = mean_and_stderr(&render_green(&load_ok(dir.path(), &veil(half))));
+    eprintln!("constant 0.5 alpha texture: {m2:.4} ± {se2:.4}");
+    assert!((m2 - 0.3).abs() < 5.0 * se2 + 2e-3, "mean {m2} ± {se2}, expected 0.3");
+    // Without the cut-out the veil hides everything: the test can fail.
+    let opaque = veil("Texture \"a\" \"float\" \"constant\" \"float value\" 1\n");
+    let (m3, _) = mean_and_stderr(&render_green(&load_ok(dir.path(), &opaque)));
+    assert!(m3 < 0.01, "{m3}");
+}

@@ -205,15 +205,28 @@ impl<'a> World<'a> {
     }
 
     /// The alpha hook: false when `ray` passes through candidate `hit` of a
-    /// non-opaque shape. Constant alpha only for now: 0 is invisible, values
-    /// in `(0, 1)` are compared with [`alpha_hash`] (pbrt-v4). A texture
-    /// test can use `self.hit_uv(hit)`.
+    /// non-opaque shape. The opacity (constant, or the alpha texture at the
+    /// hit): 0 is invisible, values in `(0, 1)` are compared with
+    /// [`alpha_hash`] (pbrt-v4), 1 is opaque.
     #[inline]
     fn alpha_passes(&self, hit: &PrimHit, ray: &Ray) -> bool {
         let shape = match *hit {
             PrimHit::Tri { shape, .. } | PrimHit::Quad { shape, .. } => shape,
         };
-        let a = self.shapes[shape as usize].alpha;
+        let s = self.shapes[shape as usize];
+        let a = match s.alpha_texture {
+            None => s.alpha,
+            Some(t) => {
+                let (p, uv) = match *hit {
+                    PrimHit::Quad { hit, .. } => (hit.p, hit.uv),
+                    PrimHit::Tri { tri, b1, b2, .. } => {
+                        let [a, b, c] = s.mesh.triangle(tri as usize);
+                        (a * (1.0 - b1 - b2) + b * b1 + c * b2, self.hit_uv(hit))
+                    }
+                };
+                self.scene.textures.eval(crate::texture::Param::Tex(t), &TexCtx { p, uv })
+            }
+        };
         if a >= 1.0 {
             true
         } else if a <= 0.0 || a.is_nan() {
@@ -224,7 +237,6 @@ impl<'a> World<'a> {
     }
 
     /// Surface coordinates of a candidate hit (for alpha textures).
-    #[allow(dead_code)]
     fn hit_uv(&self, hit: &PrimHit) -> Vec2 {
         match *hit {
             PrimHit::Quad { hit, .. } => hit.uv,

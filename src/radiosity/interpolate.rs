@@ -338,6 +338,7 @@ mod tests {
                 origin: "test".into(),
                 surface: crate::scene::Surface::Mesh,
                 alpha: 1.0,
+                alpha_texture: None,
             }],
             materials: vec![NamedMaterial {
                 name: "m".into(),

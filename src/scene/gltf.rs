@@ -252,6 +252,7 @@ impl Loader {
             origin: label,
             surface: crate::scene::Surface::Mesh,
             alpha: 1.0,
+            alpha_texture: None,
         });
         Ok(())
     }

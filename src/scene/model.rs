@@ -100,17 +100,21 @@ pub struct Shape {
     /// Constant opacity (pbrt `float alpha`): 1 opaque, 0 invisible to all
     /// rays, in between stochastically transparent.
     pub alpha: f32,
+    /// Opacity texture (pbrt `texture alpha`, an index into the float
+    /// textures of [`Scene::textures`]): evaluated per hit like `alpha`,
+    /// for cut-outs such as leaves. Overrides `alpha` when set.
+    pub alpha_texture: Option<u32>,
 }
 
 impl Shape {
     /// An opaque triangle-mesh shape.
     pub fn from_mesh(mesh: TriangleMesh, material: usize, emission: Option<AreaEmission>, origin: String) -> Shape {
-        Shape { mesh, material, emission, origin, surface: Surface::Mesh, alpha: 1.0 }
+        Shape { mesh, material, emission, origin, surface: Surface::Mesh, alpha: 1.0, alpha_texture: None }
     }
 
     /// True when every ray that reaches the shape stops there.
     pub fn is_opaque(&self) -> bool {
-        self.alpha >= 1.0
+        self.alpha >= 1.0 && self.alpha_texture.is_none()
     }
 
     /// A copy transformed by `m` (an instance placement): the mesh, and the

@@ -358,6 +358,7 @@ pub(crate) fn finish_scene(
             origin: format!("{name}: default light"),
             surface: crate::scene::Surface::Mesh,
             alpha: 1.0,
+            alpha_texture: None,
         });
         warnings.push(format!("{name}: no lights in file: added a default area light"));
     }

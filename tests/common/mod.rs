@@ -51,6 +51,7 @@ pub fn furnace_scene(rho: f32, le: f32, res: u32, spp: u32, max_depth: u32, n: u
         origin: "furnace".into(),
         surface: eclat::scene::Surface::Mesh,
         alpha: 1.0,
+        alpha_texture: None,
     };
     Scene {
         shapes: vec![shape],

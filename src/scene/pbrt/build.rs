@@ -566,8 +566,23 @@ impl Builder {
             }
             emission = None;
         }
-        let shape =
-            Shape { mesh: g.mesh, material: 0, emission, origin: loc.to_string(), surface: g.surface, alpha: g.alpha };
+        // `texture alpha`: a cut-out evaluated per hit.
+        let alpha_texture = match self.textures.float(&params, "alpha", 1.0)? {
+            crate::texture::Param::Tex(i) => Some(i),
+            crate::texture::Param::Const(_) => None,
+        };
+        if alpha_texture.is_some() && emission.is_some() {
+            self.warn(&loc, "an alpha texture does not mask area-light emission; the whole shape emits");
+        }
+        let shape = Shape {
+            mesh: g.mesh,
+            material: 0,
+            emission,
+            origin: loc.to_string(),
+            surface: g.surface,
+            alpha: g.alpha,
+            alpha_texture,
+        };
         let entry = (shape, self.gs.material.clone());
         match self.objects.last_mut() {
             Some(obj) if self.in_object => obj.1.push(entry),

@@ -56,10 +56,8 @@ pub(super) fn make_shape(
     };
     let alpha = match p.find("alpha", &[PType::Float, PType::Texture])? {
         None => 1.0,
-        Some(q) if q.ty == PType::Texture => {
-            warnings.push(q.loc.warning("texture \"alpha\" is not supported yet; the shape is opaque"));
-            1.0
-        }
+        // Resolved against the named textures by the builder.
+        Some(q) if q.ty == PType::Texture => 1.0,
         Some(q) => match q.nums() {
             [a] if a.is_finite() => a.clamp(0.0, 1.0) as f32,
             _ => return Err(q.loc.error("\"float alpha\" expects one finite value in [0, 1]")),

@@ -304,9 +304,11 @@ fn alpha_is_read() {
     let s = ok("WorldBegin\nShape \"sphere\" \"float alpha\" 0\nShape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"float alpha\" 0.25\n");
     assert_eq!((s.shapes[0].alpha, s.shapes[1].alpha), (0.0, 0.25));
     assert!(!s.shapes[0].is_opaque());
-    let s = ok("WorldBegin\nShape \"sphere\" \"texture alpha\" \"a\"\n");
-    assert_eq!(s.shapes[0].alpha, 1.0);
-    assert!(s.warnings.iter().any(|w| w.contains("texture \"alpha\" is not supported yet")));
+    let s = ok("WorldBegin\nTexture \"a\" \"float\" \"constant\" \"float value\" 0.5\n\
+                Shape \"sphere\" \"texture alpha\" \"a\"\n");
+    assert_eq!((s.shapes[0].alpha, s.shapes[0].alpha_texture), (1.0, Some(0)));
+    assert!(!s.shapes[0].is_opaque());
+    assert!(err("WorldBegin\nShape \"sphere\" \"texture alpha\" \"nope\"\n").contains("g.pbrt:2:"));
 }
 
 #[test]
