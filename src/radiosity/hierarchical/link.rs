@@ -43,10 +43,42 @@ pub(super) fn facing(a: &Node, b: &Node) -> bool {
 }
 
 impl LinkContext<'_> {
+    /// What splitting the source of `link` would change in the radiance
+    /// gathered at the receiver's centre: `|Σ_c v_c F_c B_c − v F B|` over
+    /// the source's children `c`, visibility included when the link is not
+    /// fully visible. This catches radiance that varies with the kernel (a
+    /// bright spot seen more directly) and, above all, with visibility: a
+    /// receiver that sees only the lit part of a partly hidden source must
+    /// not gather the source's average. 0 for a leaf source.
+    pub fn source_split_change(&self, b: &[crate::spectrum::Rgb], link: &Link) -> f32 {
+        let h = self.h;
+        if h.nodes[link.src as usize].is_leaf() {
+            return 0.0;
+        }
+        let r = &h.nodes[link.recv as usize];
+        let s = &h.nodes[link.src as usize];
+        let whole =
+            link.v * point_to_polygon(r.center, r.normal, s.polygon()) as f32 * b[link.src as usize].max_component();
+        let parts: f32 = h
+            .children(link.src)
+            .map(|c| {
+                let cn = &h.nodes[c as usize];
+                let f = point_to_polygon(r.center, r.normal, cn.polygon()) as f32;
+                if !(f > 0.0) {
+                    return 0.0;
+                }
+                let v = if link.v < 1.0 { self.visibility(link.recv, c) } else { 1.0 };
+                v * f * b[c as usize].max_component()
+            })
+            .sum();
+        (parts - whole).abs()
+    }
+
     /// The link from `src` to `recv`, or `None` when they exchange nothing.
     pub fn link(&self, recv: u32, src: u32) -> Option<Link> {
         let (r, s) = (&self.h.nodes[recv as usize], &self.h.nodes[src as usize]);
-        if !facing(r, s) {
+        let free = |i: u32| self.h.contact[i as usize] == super::tree::Contact::Free;
+        if !facing(r, s) || !free(recv) || !free(src) {
             return None;
         }
         let (f, df) = area_averaged_factor(r, s);
@@ -76,7 +108,13 @@ impl LinkContext<'_> {
         let key = mix64(self.seed ^ mix64(((recv as u64) << 32) | src as u64));
         let side = (n as f32).sqrt().ceil() as u32;
         let unit = |h: u64| (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32);
-        let mut visible = 0;
+        // Each ray is weighted by the point-to-point kernel cosθ cosθ' / r²
+        // (softened by the smaller node's size so near pairs cannot
+        // dominate): the fraction of the *transfer* that gets through, not
+        // of the point pairs. Occluders mostly hide far parts, where the
+        // kernel is small, so an unweighted fraction is biased dark.
+        let soft = 0.25 * r.area.min(s.area);
+        let (mut sum_w, mut sum_v, mut visible) = (0.0f32, 0.0f32, 0u32);
         for k in 0..n {
             let h0 = mix64(key ^ k as u64);
             let h1 = mix64(h0);
@@ -87,12 +125,24 @@ impl LinkContext<'_> {
             let jitter = |cell: u32, h: u64| (cell as f32 + unit(h)) / side as f32;
             let x = r.point_at(jitter(a, h0), jitter(b, h0 << 24));
             let y = s.point_at(jitter(c, h1), jitter(d, h1 << 24));
+            let d = y - x;
+            let d2 = d.length_squared();
+            let w = (r.normal.dot(d).max(0.0) * (-s.normal.dot(d)).max(0.0))
+                / (d2 * (d2 + soft) * (d2 + soft)).max(1e-30)
+                * d2;
             let (ray, t_max) = spawn_ray_to(x, r.normal, y, s.normal);
-            if !self.bvh.occluded(&ray, t_max) {
+            let v = !self.bvh.occluded(&ray, t_max);
+            sum_w += w;
+            if v {
+                sum_v += w;
                 visible += 1;
             }
         }
-        visible as f32 / n as f32
+        if sum_w > 0.0 && sum_w.is_finite() {
+            (sum_v / sum_w).clamp(0.0, 1.0)
+        } else {
+            visible as f32 / n as f32
+        }
     }
 }
 
@@ -168,21 +218,6 @@ fn gauss(order: usize) -> &'static [(f32, f32)] {
     } else {
         &M4
     }
-}
-
-/// Gathered radiance at the receiver's centre from `s` as one node
-/// (`F B_s`) and from its children (`Σ F_c B_c`), unoccluded: their
-/// difference is what splitting the source would change.
-pub(super) fn source_split_change(h: &Hierarchy, b: &[crate::spectrum::Rgb], r: &Node, s: u32) -> f32 {
-    let node = &h.nodes[s as usize];
-    let whole = point_to_polygon(r.center, r.normal, node.polygon()) as f32 * b[s as usize].max_component();
-    let parts: f32 = h
-        .children(s)
-        .map(|c| {
-            point_to_polygon(r.center, r.normal, h.nodes[c as usize].polygon()) as f32 * b[c as usize].max_component()
-        })
-        .sum();
-    (parts - whole).abs()
 }
 
 /// Which end of a link to split.

@@ -27,7 +27,7 @@ mod link;
 mod tree;
 
 pub use link::Link;
-pub use tree::{Hierarchy, Node};
+pub use tree::{Contact, Hierarchy, Node};
 
 use self::link::{oracle, LinkContext, Split};
 use super::mesh::{Element, Patch, PatchGrid};
@@ -189,8 +189,11 @@ pub fn solve_hierarchical(
         return Err(RadiosityError::Invalid { message: "the scene has no patches".into() });
     }
     // Occluders: the input patches (refinement does not move geometry).
-    let (tris, _) = patches.triangles();
+    let (tris, owner) = patches.triangles();
     let bvh = Bvh::build(&tris);
+    // Scene shape of each occluder triangle (for the contact probes).
+    let tri_shape: Vec<u32> =
+        owner.iter().map(|&e| patches.patches[patches.elements[e as usize].patch as usize].shape).collect();
     let le_max = hierarchy.emission.iter().map(|e| e.max_component()).fold(0.0f32, f32::max);
     let scale = if le_max > 0.0 { le_max } else { 1.0 };
     let emitted_power: f64 = (0..hierarchy.roots)
@@ -198,14 +201,23 @@ pub fn solve_hierarchical(
         .sum::<f64>()
         .max(f64::MIN_POSITIVE);
 
-    // Initial linking: every ordered pair of facing patches.
+    // Parts of patches covered by geometry resting on them are split off
+    // and left out (see [`Contact`]).
+    let mut hierarchy = hierarchy;
+    let contact_distance = 1e-4 * scene_diagonal(&hierarchy);
+    for root in 0..hierarchy.roots as u32 {
+        mark_contact(&mut hierarchy, &bvh, &tri_shape, root, contact_distance, opts.min_area);
+    }
+    let frontier = free_frontier(&hierarchy);
+    // Initial linking: every ordered pair of facing free nodes of the
+    // frontier (the patches themselves unless something rests on them).
     let links: Vec<Link> = {
         let ctx = LinkContext { h: &hierarchy, bvh: &bvh, rays: opts.visibility_rays, seed: opts.seed };
-        (0..hierarchy.roots as u32)
-            .into_par_iter()
-            .flat_map_iter(|r| {
+        frontier
+            .par_iter()
+            .flat_map_iter(|&r| {
                 let ctx = &ctx;
-                (0..hierarchy.roots as u32).filter_map(move |s| ctx.link(r, s))
+                frontier.iter().filter_map(move |&s| ctx.link(r, s))
             })
             .collect()
     };
@@ -246,6 +258,76 @@ pub fn solve_hierarchical(
         pass += 1;
     }
     Ok(sol)
+}
+
+/// Diagonal of the bounding box of all patches.
+fn scene_diagonal(h: &Hierarchy) -> f32 {
+    let mut lo = crate::math::Vec3::splat(f32::INFINITY);
+    let mut hi = crate::math::Vec3::splat(f32::NEG_INFINITY);
+    for n in &h.nodes[..h.roots] {
+        for &c in n.polygon() {
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+    }
+    if lo.x <= hi.x {
+        (hi - lo).length()
+    } else {
+        1.0
+    }
+}
+
+/// Classifies node `i` by probes on a 5×5 grid and at its (slightly inset)
+/// corners: is a surface of another shape within `distance` of the point,
+/// on either side (a box's bottom lying on the floor)? All covered →
+/// covered, none → free, some → mixed, subdivided and its children
+/// classified (down to `min_area`, where the majority decides).
+fn mark_contact(h: &mut Hierarchy, bvh: &Bvh, tri_shape: &[u32], i: u32, distance: f32, min_area: f32) {
+    let n = h.nodes[i as usize];
+    let own = h.shape[n.patch as usize];
+    // A 5×5 grid (cell centres) plus the inset corners.
+    let mut points: Vec<crate::math::Vec3> =
+        (0..25).map(|k| n.point_at(((k % 5) as f32 + 0.5) / 5.0, ((k / 5) as f32 + 0.5) / 5.0)).collect();
+    points.extend(n.polygon().iter().map(|&c| c + 0.05 * (n.center - c)));
+    let blocked = points
+        .iter()
+        .filter(|&&p| {
+            let ray = crate::geometry::Ray::new(p - n.normal * distance, n.normal);
+            bvh.occluded_filtered(&ray, 2.0 * distance, |hit| tri_shape[hit.prim as usize] != own)
+        })
+        .count();
+    let state = if blocked == 0 {
+        Contact::Free
+    } else if blocked == points.len() {
+        Contact::Covered
+    } else if n.area * 0.25 >= min_area && n.level < 20 {
+        Contact::Mixed
+    } else if 2 * blocked > points.len() {
+        Contact::Covered
+    } else {
+        Contact::Free
+    };
+    h.contact[i as usize] = state;
+    if state == Contact::Mixed {
+        h.subdivide(i);
+        for c in h.children(i) {
+            mark_contact(h, bvh, tri_shape, c, distance, min_area);
+        }
+    }
+}
+
+/// The free nodes nearest the roots (below mixed ones), in node order.
+fn free_frontier(h: &Hierarchy) -> Vec<u32> {
+    let mut out = Vec::new();
+    let mut stack: Vec<u32> = (0..h.roots as u32).rev().collect();
+    while let Some(i) = stack.pop() {
+        match h.contact[i as usize] {
+            Contact::Free => out.push(i),
+            Contact::Covered => {}
+            Contact::Mixed => stack.extend(h.children(i).rev()),
+        }
+    }
+    out
 }
 
 /// Jacobi gathering with push–pull until the power the last iteration
@@ -315,13 +397,13 @@ fn push_pull(h: &Hierarchy, gathered: &[Rgb], root: u32) -> Vec<(u32, Rgb)> {
     let patch = h.nodes[root as usize].patch as usize;
     let (rho, e) = (h.reflectance[patch], h.emission[patch]);
     let mut out = Vec::new();
-    push_pull_rec(h, gathered, root, Rgb::ZERO, rho, e, &mut out);
+    let _ = push_pull_rec(h, gathered, root, Rgb::ZERO, rho, e, &mut out);
     out
 }
 
 /// Pushes `down` (gathered by the ancestors) into node `i` and returns its
-/// pulled-up radiance; depth is bounded by the subdivision (area halves
-/// twice per level), so recursion is shallow.
+/// pulled-up radiance and free area (covered parts count for nothing);
+/// depth is bounded by the subdivision, so recursion is shallow.
 fn push_pull_rec(
     h: &Hierarchy,
     gathered: &[Rgb],
@@ -330,26 +412,25 @@ fn push_pull_rec(
     rho: Rgb,
     e: Rgb,
     out: &mut Vec<(u32, Rgb)>,
-) -> Rgb {
+) -> (Rgb, f32) {
     let g = down + gathered[i as usize];
-    let b = if h.nodes[i as usize].is_leaf() {
-        e + rho * g
+    let node = &h.nodes[i as usize];
+    let (b, area) = if h.contact[i as usize] == Contact::Covered {
+        (Rgb::ZERO, 0.0)
+    } else if node.is_leaf() {
+        (e + rho * g, node.area)
     } else {
         let mut acc = Rgb::ZERO;
         let mut area = 0.0f32;
         for c in h.children(i) {
-            let a = h.nodes[c as usize].area;
-            acc += push_pull_rec(h, gathered, c, g, rho, e, out) * a;
-            area += a;
+            let (bc, ac) = push_pull_rec(h, gathered, c, g, rho, e, out);
+            acc += bc * ac;
+            area += ac;
         }
-        if area > 0.0 {
-            acc * (1.0 / area)
-        } else {
-            Rgb::ZERO
-        }
+        (if area > 0.0 { acc * (1.0 / area) } else { Rgb::ZERO }, area)
     };
     out.push((i, b));
-    b
+    (b, area)
 }
 
 /// One refinement pass: evaluates the oracle on every link, subdivides the
@@ -359,16 +440,13 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
     let decisions: Vec<Split> = {
         let h = &sol.hierarchy;
         let b = &sol.radiance;
+        let ctx = LinkContext { h, bvh, rays: opts.visibility_rays, seed: opts.seed ^ 0x5eed };
         sol.links
             .par_iter()
             .map(|l| {
                 let (r, s) = (&h.nodes[l.recv as usize], &h.nodes[l.src as usize]);
                 let rho = h.reflectance[r.patch as usize].max_component();
-                let db = if h.nodes[l.src as usize].is_leaf() {
-                    0.0
-                } else {
-                    link::source_split_change(h, b, r, l.src) * l.v.max(0.25)
-                };
+                let db = ctx.source_split_change(b, l);
                 oracle(r, s, l, rho, b[l.src as usize].max_component(), db, epsilon, opts.min_area)
             })
             .collect()

@@ -85,6 +85,22 @@ pub struct Hierarchy {
     pub emission: Vec<Rgb>,
     /// Scene shape of each patch.
     pub shape: Vec<u32>,
+    /// Contact state of each node ([`Contact`]).
+    pub contact: Vec<Contact>,
+}
+
+/// Whether a node is covered by geometry lying on it (a box standing on
+/// the floor covers the floor under it): such parts see nothing, receive
+/// nothing and must not dilute the radiance a source shows to others.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Contact {
+    /// Free: takes part in the solution.
+    #[default]
+    Free,
+    /// Entirely covered: left out of links and of radiance averages.
+    Covered,
+    /// Partly covered: subdivided until its parts are free or covered.
+    Mixed,
 }
 
 impl Hierarchy {
@@ -106,6 +122,7 @@ impl Hierarchy {
             h.reflectance.push(p.reflectance);
             h.emission.push(p.emission);
             h.shape.push(p.shape);
+            h.contact.push(Contact::Free);
         }
         h.roots = h.nodes.len();
         h
@@ -130,6 +147,7 @@ impl Hierarchy {
                 first_child: NONE,
                 level: n.level.saturating_add(1),
             });
+            self.contact.push(Contact::Free);
         }
         self.nodes[i as usize].first_child = first;
     }
