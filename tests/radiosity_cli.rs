@@ -170,3 +170,51 @@ fn radiosity_bad_input_is_reported_not_panicked() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// `--method hierarchical`: the same outputs as the classical path (image,
+/// PLY, JSON log with one record per refinement pass, snapshots per pass),
+/// and its own bad input reported with exit code 2.
+#[test]
+fn hierarchical_radiosity_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("box.pbrt"), CLOSED_BOX).unwrap();
+    let (code, _, err) = eclat(
+        &[
+            "radiosity",
+            "box.pbrt",
+            "--method",
+            "hierarchical",
+            "--bf-epsilon",
+            "0.05",
+            "--min-area",
+            "0.001",
+            "-o",
+            "h.exr",
+            "--ply",
+            "h.ply",
+            "--snapshot-every",
+            "2",
+            "-q",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("solve (hierarchical)") && err.contains("links"), "{err}");
+    for f in ["h.exr", "h.png", "h.ply", "h.json", "h-pass000.png"] {
+        assert!(d.join(f).exists(), "{f} missing; stderr: {err}");
+    }
+    let log: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("h.json")).unwrap()).unwrap();
+    assert_eq!(log["meta"]["method"], "hierarchical");
+    let passes = log["passes"].as_array().expect("passes");
+    assert!(passes.len() >= 2, "{log}");
+    assert!(passes.last().unwrap()["leaves"].as_u64().unwrap() > 6, "{log}");
+    // The closed box's radiance is positive everywhere: the image is not black.
+    let img = eclat::image::read_exr_rgb(&d.join("h.exr")).unwrap();
+    assert!(img.mean()[0] > 0.05, "{:?}", img.mean());
+    for (flag, arg) in [("--bf-epsilon", "--bf-epsilon=0"), ("--min-area", "--min-area=-1")] {
+        let (code, _, err) = eclat(&["radiosity", "box.pbrt", "--method", "hierarchical", arg, "-q"], d);
+        assert_eq!(code, 2, "{arg}: {err}");
+        assert!(err.contains(flag), "{err}");
+    }
+}

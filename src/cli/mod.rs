@@ -6,6 +6,7 @@ mod info;
 mod merge;
 mod progress;
 mod radiosity;
+mod radiosity_hierarchical;
 mod render;
 mod view_factor;
 

@@ -26,6 +26,15 @@ pub enum SolverArg {
     Progressive,
 }
 
+/// Radiosity method on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum MethodArg {
+    /// Uniform mesh, full form-factor matrix (or rows per shot), a linear solver.
+    Classical,
+    /// Hanrahan–Salzman–Aupperle hierarchical radiosity: adaptive quadtrees and links.
+    Hierarchical,
+}
+
 /// Form-factor method on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum FormFactorArg {
@@ -101,6 +110,20 @@ pub struct RadiosityArgs {
     pub scene: Option<String>,
     #[command(flatten)]
     pub mesh: MeshArgs,
+    /// Classical (uniform mesh, matrix) or hierarchical radiosity.
+    #[arg(long, value_enum, default_value = "classical")]
+    pub method: MethodArg,
+    /// Hierarchical: refine links whose estimated radiance error exceeds this
+    /// fraction of the scene's mean radiance.
+    #[arg(long, default_value_t = 0.01)]
+    pub bf_epsilon: f32,
+    /// Hierarchical: do not subdivide elements of this area or less (scene
+    /// units²; default: 1e-5 × the squared scene diagonal).
+    #[arg(long)]
+    pub min_area: Option<f32>,
+    /// Hierarchical: also refine on Hanrahan's plain B·F product (more links).
+    #[arg(long)]
+    pub bf_plain: bool,
     /// Linear solver.
     #[arg(long, value_enum, default_value = "progressive")]
     pub solver: SolverArg,
@@ -196,6 +219,9 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         return Err(Failure::input(format!("{}: unknown output format (use .exr, .png or .pfm)", output.display())));
     }
     let log_path = a.log.clone().unwrap_or_else(|| output.with_extension("json"));
+    if a.method == MethodArg::Hierarchical {
+        return super::radiosity_hierarchical::run(&a, &scene, &name, &output, &log_path, t_start);
+    }
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))

@@ -194,6 +194,16 @@ pub fn write_convergence_log(
     write_file(path, |w| w.write_all(&bytes))
 }
 
+/// Writes any JSON document, pretty-printed, atomically (logs of solvers
+/// whose records are not [`ConvergenceRecord`]s, such as hierarchical
+/// radiosity's refinement passes).
+pub fn write_json(path: &Path, doc: &serde_json::Value) -> Result<(), ExportError> {
+    let mut bytes =
+        serde_json::to_vec_pretty(doc).map_err(|source| ExportError::Json { path: path.to_path_buf(), source })?;
+    bytes.push(b'\n');
+    write_file(path, |w| w.write_all(&bytes))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

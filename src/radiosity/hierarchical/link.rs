@@ -255,6 +255,7 @@ pub(super) fn oracle(
     db_src: f32,
     epsilon: f32,
     min_area: f32,
+    bf_plain: bool,
 ) -> Split {
     let f = link.fu;
     let (can_r, can_s) = (r.area > min_area, s.area > min_area || !s.is_leaf());
@@ -271,8 +272,10 @@ pub(super) fn oracle(
     if can_r && rho * b_src * link.df > epsilon {
         return Split::Receiver;
     }
-    // Hanrahan's BF criterion: the transported radiance itself.
-    if rho * b_src * f > epsilon {
+    // Hanrahan's BF criterion on the transported radiance itself (optional:
+    // it is implied by the spread criteria where they are accurate, and
+    // costs many links in enclosures).
+    if bf_plain && rho * b_src * f > epsilon {
         return match (can_r, can_s) {
             (true, true) if r.area >= s.area => Split::Receiver,
             (true, false) => Split::Receiver,

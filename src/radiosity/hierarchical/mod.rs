@@ -55,6 +55,9 @@ pub struct HierarchicalOptions {
     pub max_refinements: usize,
     /// Seed of the visibility rays.
     pub seed: u64,
+    /// Also refine on Hanrahan's plain BF product `ρ · B_src · F` (not
+    /// only on the errors the spreads measure): more links, more robust.
+    pub bf_plain: bool,
 }
 
 impl Default for HierarchicalOptions {
@@ -66,6 +69,7 @@ impl Default for HierarchicalOptions {
             tolerance: 1e-4,
             max_refinements: 32,
             seed: 0,
+            bf_plain: false,
         }
     }
 }
@@ -253,6 +257,24 @@ pub fn solve_hierarchical(
         let epsilon = opts.bf_epsilon * if mean > 0.0 { mean } else { scale };
         split = refine(&mut sol, &bvh, opts, epsilon);
         if split == 0 {
+            break;
+        }
+        // The last passes split a handful of links each and cost a full
+        // oracle sweep: stop once a pass splits under 0.1 % of the links
+        // (after solving with them).
+        if (split as f64) < 1e-3 * sol.links.len() as f64 {
+            let iterations = gather_to_convergence(&mut sol, opts.tolerance, emitted_power);
+            pass += 1;
+            let rec = RefinementRecord {
+                pass,
+                links: sol.links.len(),
+                leaves: sol.leaf_count(),
+                split,
+                iterations,
+                time: t0.elapsed().as_secs_f64(),
+            };
+            sol.log.push(rec);
+            observer(&rec, &sol);
             break;
         }
         pass += 1;
@@ -447,7 +469,7 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
                 let (r, s) = (&h.nodes[l.recv as usize], &h.nodes[l.src as usize]);
                 let rho = h.reflectance[r.patch as usize].max_component();
                 let db = ctx.source_split_change(b, l);
-                oracle(r, s, l, rho, b[l.src as usize].max_component(), db, epsilon, opts.min_area)
+                oracle(r, s, l, rho, b[l.src as usize].max_component(), db, epsilon, opts.min_area, opts.bf_plain)
             })
             .collect()
     };

@@ -1,0 +1,147 @@
+//! `eclat radiosity --method hierarchical`: the same outputs as the
+//! classical path (image, lit mesh, JSON log, snapshots), from a
+//! hierarchical solve.
+
+use super::radiosity::RadiosityArgs;
+use super::render::write_outputs;
+use super::Failure;
+use eclat::radiosity::display::{render_solution, SolutionView};
+use eclat::radiosity::export::{write_json, write_ply};
+use eclat::radiosity::hierarchical::{solve_hierarchical, HierarchicalOptions, HierarchicalSolution, RefinementRecord};
+use eclat::radiosity::interpolate::vertex_radiance;
+use eclat::radiosity::{RadiosityMesh, Subdivision};
+use eclat::scene::Scene;
+use std::path::Path;
+use std::time::Instant;
+
+/// Runs the hierarchical solver for `eclat radiosity` (arguments already
+/// validated by the caller, except the hierarchical ones).
+pub fn run(
+    a: &RadiosityArgs,
+    scene: &Scene,
+    name: &str,
+    output: &Path,
+    log_path: &Path,
+    t_start: Instant,
+) -> Result<(), Failure> {
+    if !(a.bf_epsilon > 0.0 && a.bf_epsilon.is_finite()) {
+        return Err(Failure::input(format!("--bf-epsilon must be positive, got {}", a.bf_epsilon)));
+    }
+    if let Some(m) = a.min_area {
+        if !(m > 0.0 && m.is_finite()) {
+            return Err(Failure::input(format!("--min-area must be positive, got {m}")));
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))?;
+    pool.install(|| -> Result<(), Failure> {
+        let t0 = Instant::now();
+        // The patches; their uniform subdivision is not used.
+        let patches =
+            RadiosityMesh::build(scene, Subdivision::MaxArea(f32::MAX)).map_err(|e| Failure::input(e.to_string()))?;
+        for w in &patches.warnings {
+            eprintln!("warning: {w}");
+        }
+        let diag = {
+            let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
+            for p in &patches.patches {
+                for &c in &p.corners[..p.n_corners as usize] {
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                }
+            }
+            if lo.x <= hi.x {
+                (hi - lo).length()
+            } else {
+                1.0
+            }
+        };
+        let opts = HierarchicalOptions {
+            bf_epsilon: a.bf_epsilon,
+            min_area: a.min_area.unwrap_or(1e-5 * diag * diag),
+            visibility_rays: a.mesh.visibility_rays,
+            tolerance: a.tolerance.min(1e-3),
+            max_refinements: a.max_iterations.unwrap_or(64),
+            seed: a.mesh.seed,
+            bf_plain: a.bf_plain,
+        };
+        eprintln!(
+            "{name}: {} patches; hierarchical, bf-epsilon {}, min-area {:.3e}",
+            patches.patches.len(),
+            opts.bf_epsilon,
+            opts.min_area
+        );
+        let snapshot_every = a.snapshot_every.filter(|&k| k > 0);
+        let mut snapshot_err: Option<Failure> = None;
+        let mut observer = |rec: &RefinementRecord, sol: &HierarchicalSolution| {
+            eprintln!(
+                "  pass {:>2}: {:>9} leaves {:>10} links, {:>3} gather iterations, {:.2} s",
+                rec.pass, rec.leaves, rec.links, rec.iterations, rec.time
+            );
+            let Some(k) = snapshot_every else { return };
+            if !rec.pass.is_multiple_of(k) || snapshot_err.is_some() {
+                return;
+            }
+            let (mesh, b) = sol.leaf_mesh();
+            let v = vertex_radiance(&mesh, &b);
+            let film = render_solution(scene, &SolutionView::new(&mesh, &b, &v), a.flat, 1);
+            let stem = output.file_stem().and_then(|s| s.to_str()).unwrap_or("radiosity");
+            let snap = output.with_file_name(format!("{stem}-pass{:03}.png", rec.pass));
+            if let Err(e) = eclat::image::write_png(&snap, &film.resolve(), a.exposure) {
+                snapshot_err = Some(Failure::runtime(e.to_string()));
+            }
+        };
+        let sol = solve_hierarchical(&patches, &opts, &mut observer).map_err(|e| Failure::input(e.to_string()))?;
+        if let Some(e) = snapshot_err {
+            return Err(e);
+        }
+        let solve_time = t0.elapsed().as_secs_f64();
+        let (mesh, b) = sol.leaf_mesh();
+        eprintln!(
+            "solve (hierarchical): {} passes, {} leaves, {} links, {} levels, {:.1} MiB, {:.2} s",
+            sol.log.len(),
+            mesh.len(),
+            sol.links.len(),
+            sol.hierarchy.max_level() as u32 + 1,
+            sol.memory_bytes() as f64 / 1048576.0,
+            solve_time
+        );
+        let t3 = Instant::now();
+        let v = vertex_radiance(&mesh, &b);
+        let view = SolutionView::new(&mesh, &b, &v);
+        let film = render_solution(scene, &view, a.flat, a.spp);
+        write_outputs(&film, output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        if let Some(p) = &a.ply {
+            write_ply(p, &mesh, &v, !a.ply_ascii).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
+        let doc = serde_json::json!({
+            "meta": {
+                "scene": name,
+                "method": "hierarchical",
+                "patches": patches.patches.len(),
+                "leaves": mesh.len(),
+                "links": sol.links.len(),
+                "levels": sol.hierarchy.max_level() as u32 + 1,
+                "bf_epsilon": opts.bf_epsilon,
+                "min_area": opts.min_area,
+                "visibility_rays": opts.visibility_rays,
+                "memory_bytes": sol.memory_bytes(),
+                "solve_seconds": solve_time,
+            },
+            "passes": sol.log,
+        });
+        write_json(log_path, &doc).map_err(|e| Failure::runtime(e.to_string()))?;
+        eprintln!(
+            "{name}: hierarchical radiosity, {} leaves: {:.2} s total ({:.2} s image) -> {}{}, log {}",
+            mesh.len(),
+            t_start.elapsed().as_secs_f64(),
+            t3.elapsed().as_secs_f64(),
+            output.display(),
+            a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
+            log_path.display()
+        );
+        Ok(())
+    })
+}
