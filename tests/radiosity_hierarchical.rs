@@ -44,7 +44,7 @@ fn floor_emitting_cube_matches_classical() {
     ground.emission = Some(eclat::scene::AreaEmission { radiance: Rgb::splat(1.0), two_sided: false });
     walls.emission = None;
     scene.shapes = vec![ground, walls];
-    let opts = HierarchicalOptions { bf_epsilon: 0.02, min_area: 1e-3, tolerance: 1e-7, ..Default::default() };
+    let opts = HierarchicalOptions { bf_epsilon: 0.001, min_area: 1e-3, tolerance: 1e-7, ..Default::default() };
     let sol = hierarchical(&scene, &opts);
     let (hm, hb) = sol.leaf_mesh();
     let fine = RadiosityMesh::build(&scene, Subdivision::Elements(6 * 144)).unwrap();
