@@ -50,10 +50,25 @@ impl LinkContext<'_> {
     /// bright spot seen more directly) and, above all, with visibility: a
     /// receiver that sees only the lit part of a partly hidden source must
     /// not gather the source's average. 0 for a leaf source.
-    pub fn source_split_change(&self, b: &[crate::spectrum::Rgb], link: &Link) -> f32 {
+    ///
+    /// `limit`: the caller only needs to know whether the change exceeds it;
+    /// a cheap bound (`F·max B_c` for partly visible links, `F·(max − min) B_c`
+    /// for visible ones, F ≥ every child's factor) skips the exact estimate
+    /// when it cannot, returning the bound instead.
+    pub fn source_split_change(&self, b: &[crate::spectrum::Rgb], link: &Link, limit: f32) -> f32 {
         let h = self.h;
         if h.nodes[link.src as usize].is_leaf() {
             return 0.0;
+        }
+        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
+        for c in h.children(link.src) {
+            let v = b[c as usize].max_component();
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        let bound = link.fu * if link.v < 1.0 { hi } else { (hi - lo).max(0.0) };
+        if bound <= limit {
+            return bound;
         }
         let r = &h.nodes[link.recv as usize];
         let s = &h.nodes[link.src as usize];

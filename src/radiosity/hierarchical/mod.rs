@@ -468,7 +468,7 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
             .map(|l| {
                 let (r, s) = (&h.nodes[l.recv as usize], &h.nodes[l.src as usize]);
                 let rho = h.reflectance[r.patch as usize].max_component();
-                let db = ctx.source_split_change(b, l);
+                let db = ctx.source_split_change(b, l, epsilon / rho.max(1e-6));
                 oracle(r, s, l, rho, b[l.src as usize].max_component(), db, epsilon, opts.min_area, opts.bf_plain)
             })
             .collect()
