@@ -7,7 +7,9 @@ use super::render::write_outputs;
 use super::Failure;
 use eclat::radiosity::display::{render_solution, SolutionView};
 use eclat::radiosity::export::{write_json, write_ply};
-use eclat::radiosity::hierarchical::{solve_hierarchical, HierarchicalOptions, HierarchicalSolution, RefinementRecord};
+use eclat::radiosity::hierarchical::{
+    patch_diagonal, solve_hierarchical, HierarchicalOptions, HierarchicalSolution, RefinementRecord,
+};
 use eclat::radiosity::interpolate::vertex_radiance;
 use eclat::radiosity::{RadiosityMesh, Subdivision};
 use eclat::scene::Scene;
@@ -44,20 +46,7 @@ pub fn run(
         for w in &patches.warnings {
             eprintln!("warning: {w}");
         }
-        let diag = {
-            let (mut lo, mut hi) = (glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY));
-            for p in &patches.patches {
-                for &c in &p.corners[..p.n_corners as usize] {
-                    lo = lo.min(c);
-                    hi = hi.max(c);
-                }
-            }
-            if lo.x <= hi.x {
-                (hi - lo).length()
-            } else {
-                1.0
-            }
-        };
+        let diag = patch_diagonal(&patches);
         let opts = HierarchicalOptions {
             bf_epsilon: a.bf_epsilon,
             min_area: a.min_area.unwrap_or(1e-5 * diag * diag),

@@ -387,8 +387,8 @@ fn mis_weight(
     if s + t == 2 {
         return 1.0;
     }
-    let cam_saved: Vec3Saved = save(cam, t);
-    let light_saved: Vec3Saved = save(light, s);
+    let cam_saved: SavedEnds = save(cam, t);
+    let light_saved: SavedEnds = save(light, s);
     if let Some(v) = sampled {
         if s == 1 {
             light[0] = v;
@@ -450,13 +450,13 @@ fn mis_weight(
 
 /// The (up to) two last vertices of a subpath prefix, saved before
 /// [`mis_weight`] edits them.
-type Vec3Saved = [Option<Vertex>; 2];
+type SavedEnds = [Option<Vertex>; 2];
 
-fn save(path: &[Vertex], n: usize) -> Vec3Saved {
+fn save(path: &[Vertex], n: usize) -> SavedEnds {
     [n.checked_sub(1).map(|i| path[i]), n.checked_sub(2).map(|i| path[i])]
 }
 
-fn restore(path: &mut [Vertex], n: usize, saved: Vec3Saved) {
+fn restore(path: &mut [Vertex], n: usize, saved: SavedEnds) {
     if let Some(v) = saved[0] {
         path[n - 1] = v;
     }

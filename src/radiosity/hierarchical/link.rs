@@ -184,8 +184,8 @@ fn area_averaged_factor(r: &Node, s: &Node) -> (f32, f32) {
     };
     if r.n_corners == 4 {
         let g = gauss(order);
-        for &(a, _) in g {
-            for &(b, _) in g {
+        for &a in g {
+            for &b in g {
                 add(point_to_polygon(r.point_at(a, b), r.normal, poly));
             }
         }
@@ -225,9 +225,9 @@ fn area_averaged_factor(r: &Node, s: &Node) -> (f32, f32) {
 /// Points on `[0, 1]` with equal weights: the 2-point Gauss–Legendre rule
 /// (exact to degree 3) for far pairs, the 4-point midpoint rule for near
 /// pairs (robust next to the logarithmic singularity of a shared edge).
-fn gauss(order: usize) -> &'static [(f32, f32)] {
-    const G2: [(f32, f32); 2] = [(0.211_324_87, 0.5), (0.788_675_1, 0.5)];
-    const M4: [(f32, f32); 4] = [(0.125, 0.25), (0.375, 0.25), (0.625, 0.25), (0.875, 0.25)];
+fn gauss(order: usize) -> &'static [f32] {
+    const G2: [f32; 2] = [0.211_324_87, 0.788_675_1];
+    const M4: [f32; 4] = [0.125, 0.375, 0.625, 0.875];
     if order == 2 {
         &G2
     } else {

@@ -208,7 +208,7 @@ pub fn solve_hierarchical(
     // Parts of patches covered by geometry resting on them are split off
     // and left out (see [`Contact`]).
     let mut hierarchy = hierarchy;
-    let contact_distance = 1e-4 * scene_diagonal(&hierarchy);
+    let contact_distance = 1e-4 * patch_diagonal(patches);
     for root in 0..hierarchy.roots as u32 {
         mark_contact(&mut hierarchy, &bvh, &tri_shape, root, contact_distance, opts.min_area);
     }
@@ -229,6 +229,7 @@ pub fn solve_hierarchical(
     let mut sol = HierarchicalSolution { hierarchy, links, radiance: vec![Rgb::ZERO; n], log: Vec::new() };
     let mut pass = 0;
     let mut split = 0;
+    let mut last = false;
     loop {
         let iterations = gather_to_convergence(&mut sol, opts.tolerance, emitted_power);
         let rec = RefinementRecord {
@@ -241,7 +242,7 @@ pub fn solve_hierarchical(
         };
         sol.log.push(rec);
         observer(&rec, &sol);
-        if pass >= opts.max_refinements {
+        if last || pass >= opts.max_refinements {
             break;
         }
         // ε is relative to the mean radiance of the scene (area-weighted over
@@ -260,34 +261,21 @@ pub fn solve_hierarchical(
             break;
         }
         // The last passes split a handful of links each and cost a full
-        // oracle sweep: stop once a pass splits under 0.1 % of the links
-        // (after solving with them).
-        if (split as f64) < 1e-3 * sol.links.len() as f64 {
-            let iterations = gather_to_convergence(&mut sol, opts.tolerance, emitted_power);
-            pass += 1;
-            let rec = RefinementRecord {
-                pass,
-                links: sol.links.len(),
-                leaves: sol.leaf_count(),
-                split,
-                iterations,
-                time: t0.elapsed().as_secs_f64(),
-            };
-            sol.log.push(rec);
-            observer(&rec, &sol);
-            break;
-        }
+        // oracle sweep: once a pass splits under 0.1 % of the links, solve
+        // with them and stop.
+        last = (split as f64) < 1e-3 * sol.links.len() as f64;
         pass += 1;
     }
     Ok(sol)
 }
 
-/// Diagonal of the bounding box of all patches.
-fn scene_diagonal(h: &Hierarchy) -> f32 {
+/// Diagonal of the bounding box of all patches of `mesh` (1 when empty):
+/// the scale of the contact probes and of the CLI's default `min_area`.
+pub fn patch_diagonal(mesh: &RadiosityMesh) -> f32 {
     let mut lo = crate::math::Vec3::splat(f32::INFINITY);
     let mut hi = crate::math::Vec3::splat(f32::NEG_INFINITY);
-    for n in &h.nodes[..h.roots] {
-        for &c in n.polygon() {
+    for p in &mesh.patches {
+        for &c in &p.corners[..p.n_corners as usize] {
             lo = lo.min(c);
             hi = hi.max(c);
         }
