@@ -212,6 +212,29 @@ fn hierarchical_radiosity_from_the_command_line() {
     // The closed box's radiance is positive everywhere: the image is not black.
     let img = eclat::image::read_exr_rgb(&d.join("h.exr")).unwrap();
     assert!(img.mean()[0] > 0.05, "{:?}", img.mean());
+    // With clustering: the same outputs, the log says how many clusters.
+    let (code, _, err) = eclat(
+        &[
+            "radiosity",
+            "box.pbrt",
+            "--method",
+            "hierarchical",
+            "--clustering",
+            "--min-area",
+            "0.001",
+            "-o",
+            "c.exr",
+            "-q",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    let log: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("c.json")).unwrap()).unwrap();
+    assert_eq!(log["meta"]["clustering"], true);
+    assert!(log["meta"]["clusters"].as_u64().unwrap() >= 1, "{log}");
+    assert!(log["passes"][0]["links"] == 1, "one root self-link: {log}");
+    let img = eclat::image::read_exr_rgb(&d.join("c.exr")).unwrap();
+    assert!(img.mean()[0] > 0.05, "{:?}", img.mean());
     for (flag, arg) in [("--bf-epsilon", "--bf-epsilon=0"), ("--min-area", "--min-area=-1")] {
         let (code, _, err) = eclat(&["radiosity", "box.pbrt", "--method", "hierarchical", arg, "-q"], d);
         assert_eq!(code, 2, "{arg}: {err}");

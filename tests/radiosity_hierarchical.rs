@@ -132,3 +132,179 @@ fn cornell_box_hierarchical_agrees_with_classical() {
         }
     }
 }
+
+/// A 10 × 4 × 10 room lit by a ceiling light, with `n` floating cubes of
+/// side 0.12 on a jittered grid (one shape per cube), as pbrt-v4 text: the
+/// clustering scale scene of `bench/hr_scale.py`, generated the same way.
+fn cube_room(n: usize) -> Scene {
+    let mut s = String::from("WorldBegin\nMaterial \"diffuse\" \"rgb reflectance\" [ 0.7 0.7 0.7 ]\n");
+    let quad = |p: [[f32; 3]; 4]| {
+        let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
+        format!("Shape \"trianglemesh\" \"point3 P\" [ {} ] \"integer indices\" [ 0 1 2 0 2 3 ]\n", pts.join(" "))
+    };
+    let (w, h, d) = (10.0f32, 4.0f32, 10.0f32);
+    s += &quad([[0.0, 0.0, 0.0], [w, 0.0, 0.0], [w, 0.0, d], [0.0, 0.0, d]]);
+    s += &quad([[0.0, h, 0.0], [0.0, h, d], [w, h, d], [w, h, 0.0]]);
+    s += &quad([[0.0, 0.0, 0.0], [0.0, 0.0, d], [0.0, h, d], [0.0, h, 0.0]]);
+    s += &quad([[w, 0.0, 0.0], [w, h, 0.0], [w, h, d], [w, 0.0, d]]);
+    s += &quad([[0.0, 0.0, d], [w, 0.0, d], [w, h, d], [0.0, h, d]]);
+    s += &quad([[0.0, 0.0, 0.0], [0.0, h, 0.0], [w, h, 0.0], [w, 0.0, 0.0]]);
+    s += "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [ 20 20 20 ]\n";
+    s += &quad([[4.0, h - 0.01, 4.0], [6.0, h - 0.01, 4.0], [6.0, h - 0.01, 6.0], [4.0, h - 0.01, 6.0]]);
+    s += "AttributeEnd\n";
+    let k = (1..).find(|&k: &usize| k * k * (k / 2 + 1) >= n).unwrap();
+    let (sx, sy, sz) = ((w - 1.0) / k as f32, (h - 0.9) / (k / 2 + 1) as f32, (d - 1.0) / k as f32);
+    let mut rng = 0x1234_5678_9abc_def0u64;
+    let mut next = || {
+        rng = eclat::sampler::mix64(rng);
+        (rng >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let mut placed = 0;
+    'outer: for i in 0..k {
+        for j in 0..k / 2 + 1 {
+            for l in 0..k {
+                if placed == n {
+                    break 'outer;
+                }
+                placed += 1;
+                let a = 0.12f32;
+                let x = 0.5 + (i as f32 + 0.1 + 0.5 * next()) * sx;
+                let y = 0.3 + (j as f32 + 0.1 + 0.4 * next()) * sy;
+                let z = 0.5 + (l as f32 + 0.1 + 0.5 * next()) * sz;
+                let v: Vec<String> = (0..8)
+                    .map(|c| {
+                        let (dx, dy, dz) = ((c >> 2) & 1, (c >> 1) & 1, c & 1);
+                        format!("{} {} {}", x + dx as f32 * a, y + dy as f32 * a, z + dz as f32 * a)
+                    })
+                    .collect();
+                s += &format!(
+                    "Shape \"trianglemesh\" \"point3 P\" [ {} ] \"integer indices\" [ 0 2 3 0 3 1 4 5 7 4 7 6 0 1 5 0 5 4 2 6 7 2 7 3 0 4 6 0 6 2 1 3 7 1 7 5 ]\n",
+                    v.join(" ")
+                );
+            }
+        }
+    }
+    eclat::scene::load_str(&s, "room.pbrt", std::path::Path::new(".")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Area-weighted mean radiance of the room's walls (shapes 0–5) and of all
+/// cubes (shapes after the light).
+fn room_means(mesh: &RadiosityMesh, b: &[Rgb]) -> (f64, f64) {
+    let (mut room, mut cubes) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
+    for (e, v) in mesh.elements.iter().zip(b) {
+        let shape = mesh.patches[e.patch as usize].shape;
+        let acc = if shape < 6 {
+            &mut room
+        } else if shape > 6 {
+            &mut cubes
+        } else {
+            continue;
+        };
+        acc.0 += e.area as f64 * v.average() as f64;
+        acc.1 += e.area as f64;
+    }
+    (room.0 / room.1, cubes.0 / cubes.1)
+}
+
+/// Clustering changes how links start, not the answer: on the Cornell box
+/// the clustered solve matches the unclustered one per surface, and in a
+/// room of 40 cubes (247 patches) it matches on walls and cubes while the
+/// first pass needs several times fewer links.
+#[test]
+fn clustering_agrees_with_unclustered_and_links_less() {
+    let scene = cornell();
+    let opts = HierarchicalOptions { bf_epsilon: 0.03, min_area: 1e-3, tolerance: 1e-6, ..Default::default() };
+    let plain = hierarchical(&scene, &opts);
+    let clustered = hierarchical(&scene, &HierarchicalOptions { clustering: true, ..opts });
+    assert!(clustered.hierarchy.clusters.clusters.len() > 1);
+    let (pm, pb) = plain.leaf_mesh();
+    let (cm, cb) = clustered.leaf_mesh();
+    let (p, c) = (per_shape(&pm, &pb, scene.shapes.len()), per_shape(&cm, &cb, scene.shapes.len()));
+    for (s, (a, b)) in c.iter().zip(&p).enumerate() {
+        eprintln!("cornell shape {s}: clustered {a:.5} plain {b:.5} ({:+.2} %)", 100.0 * (a - b) / b);
+        assert!((a - b).abs() <= 0.01 * b, "shape {s}: {a} vs {b}");
+    }
+
+    let room = cube_room(40);
+    let opts = HierarchicalOptions { bf_epsilon: 0.05, min_area: 2e-3, tolerance: 1e-6, ..Default::default() };
+    let plain = hierarchical(&room, &opts);
+    let clustered = hierarchical(&room, &HierarchicalOptions { clustering: true, ..opts });
+    let (p, c) = (room_means(&plain.leaf_mesh().0, &plain.leaf_mesh().1), {
+        let (m, b) = clustered.leaf_mesh();
+        room_means(&m, &b)
+    });
+    let first = |s: &HierarchicalSolution| s.log[1.min(s.log.len() - 1)].links;
+    eprintln!(
+        "room: plain walls {:.5} cubes {:.5}, {} links after pass 1; clustered walls {:.5} cubes {:.5}, {} links ({} with clusters)",
+        p.0,
+        p.1,
+        first(&plain),
+        c.0,
+        c.1,
+        first(&clustered),
+        clustered.cluster_link_count()
+    );
+    assert!((c.0 - p.0).abs() <= 0.01 * p.0, "walls: {} vs {}", c.0, p.0);
+    assert!((c.1 - p.1).abs() <= 0.02 * p.1, "cubes: {} vs {}", c.1, p.1);
+    assert!(clustered.cluster_link_count() > 0);
+    assert!(3 * first(&clustered) < first(&plain), "clustering must cut the initial links");
+}
+
+/// Clustered initial linking grows about as s log s: from 100 to 800 cubes
+/// (s × 8) the links after the first pass grow far less than the 64× of all
+/// pairs.
+#[test]
+fn clustered_initial_linking_is_subquadratic() {
+    let opts = HierarchicalOptions {
+        bf_epsilon: 0.05,
+        min_area: 2e-3,
+        max_refinements: 1,
+        clustering: true,
+        ..Default::default()
+    };
+    let links = |n: usize| {
+        let sol = hierarchical(&cube_room(n), &opts);
+        (sol.hierarchy.roots, sol.log[1].links)
+    };
+    let ((s1, l1), (s2, l2)) = (links(100), links(800));
+    let (rs, rl) = (s2 as f64 / s1 as f64, l2 as f64 / l1 as f64);
+    eprintln!("s {s1} -> {s2} (x{rs:.1}): links after pass 1 {l1} -> {l2} (x{rl:.1})");
+    // s log s predicts rs · log(s2)/log(s1) ≈ 11; allow twice that, far
+    // below the quadratic 64.
+    assert!(rl < 2.0 * rs * (s2 as f64).ln() / (s1 as f64).ln(), "x{rl:.1}");
+}
+
+/// Clustering is deterministic across thread counts too.
+#[test]
+fn clustered_solve_is_deterministic_across_thread_counts() {
+    let scene = cube_room(30);
+    let opts = HierarchicalOptions { bf_epsilon: 0.1, min_area: 5e-3, clustering: true, ..Default::default() };
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| hierarchical(&scene, &opts))
+    };
+    let (a, b) = (run(1), run(3));
+    assert_eq!(a.links, b.links);
+    assert!(a.radiance == b.radiance && a.cluster_radiance == b.cluster_radiance);
+}
+
+/// The uniform enclosure with clustering: B = E/(1−ρ) on every leaf.
+#[test]
+fn clustered_uniform_enclosure_is_e_over_one_minus_rho() {
+    let (rho, e) = (0.6f32, 1.0f32);
+    let scene = furnace_scene(rho, e, 8, 1, 5, 1);
+    let opts = HierarchicalOptions {
+        bf_epsilon: 0.003,
+        min_area: 0.01,
+        tolerance: 1e-7,
+        clustering: true,
+        ..Default::default()
+    };
+    let sol = hierarchical(&scene, &opts);
+    let (_, b) = sol.leaf_mesh();
+    let expected = e as f64 / (1.0 - rho as f64);
+    for (i, v) in b.iter().enumerate() {
+        let rel = (v.g as f64 - expected).abs() / expected;
+        assert!(rel < 0.005, "leaf {i}: {} vs {expected}", v.g);
+    }
+}

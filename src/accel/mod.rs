@@ -33,10 +33,12 @@ mod build;
 mod pair;
 #[cfg(test)]
 mod tests;
+mod tree;
 
 use std::fmt;
 
 pub use boxes::BoxBvh;
+pub use tree::{BoxTree, BoxTreeNode};
 
 use crate::geometry::intersect::WatertightRay;
 use crate::geometry::{Aabb, Ray};

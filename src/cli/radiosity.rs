@@ -124,6 +124,10 @@ pub struct RadiosityArgs {
     /// Hierarchical: also refine on Hanrahan's plain B·F product (more links).
     #[arg(long)]
     pub bf_plain: bool,
+    /// Hierarchical: cluster the patches in a volume hierarchy and start
+    /// from one root self-link (initial linking ~ s log s, not s²).
+    #[arg(long)]
+    pub clustering: bool,
     /// Linear solver.
     #[arg(long, value_enum, default_value = "progressive")]
     pub solver: SolverArg,

@@ -55,10 +55,12 @@ pub fn run(
             max_refinements: a.max_iterations.unwrap_or(64),
             seed: a.mesh.seed,
             bf_plain: a.bf_plain,
+            clustering: a.clustering,
         };
         eprintln!(
-            "{name}: {} patches; hierarchical, bf-epsilon {}, min-area {:.3e}",
+            "{name}: {} patches; hierarchical{}, bf-epsilon {}, min-area {:.3e}",
             patches.patches.len(),
+            if opts.clustering { " with clustering" } else { "" },
             opts.bf_epsilon,
             opts.min_area
         );
@@ -66,8 +68,8 @@ pub fn run(
         let mut snapshot_err: Option<Failure> = None;
         let mut observer = |rec: &RefinementRecord, sol: &HierarchicalSolution| {
             eprintln!(
-                "  pass {:>2}: {:>9} leaves {:>10} links, {:>3} gather iterations, {:.2} s",
-                rec.pass, rec.leaves, rec.links, rec.iterations, rec.time
+                "  pass {:>2}: {:>9} leaves {:>10} links ({} with clusters), {:>3} gather iterations, {:.2} s",
+                rec.pass, rec.leaves, rec.links, rec.cluster_links, rec.iterations, rec.time
             );
             let Some(k) = snapshot_every else { return };
             if !rec.pass.is_multiple_of(k) || snapshot_err.is_some() {
@@ -115,6 +117,8 @@ pub fn run(
                 "levels": sol.hierarchy.max_level() as u32 + 1,
                 "bf_epsilon": opts.bf_epsilon,
                 "min_area": opts.min_area,
+                "clustering": opts.clustering,
+                "clusters": sol.hierarchy.clusters.clusters.len(),
                 "visibility_rays": opts.visibility_rays,
                 "memory_bytes": sol.memory_bytes(),
                 "solve_seconds": solve_time,

@@ -477,20 +477,26 @@ impl Probe {
 
 /// Radiosity elements are one-sided, but scene files orient reflectors
 /// arbitrarily (pbrt's diffuse surfaces reflect on both sides; the Cornell
-/// box's walls face outward). Keep the front when it sees the scene; turn the
-/// polygon around when only its back does; keep both sides when the back also
-/// sees *other* shapes (a free-standing panel) — but not when it sees only its
-/// own shape (the inside of a closed box).
+/// box's walls face outward, closed meshes may be wound inward). A side
+/// faces the scene when it sees *other* shapes: keep the side that does (not
+/// one that sees only its own shape, the inside of a closed box), both when
+/// both do (a free-standing panel).
 fn orient(probe: &Probe, shape: u32, poly: &[Vec3], n: Vec3) -> Sides {
-    let (front_any, _) = probe.sees(shape, poly, n);
+    let (front_any, front_other) = probe.sees(shape, poly, n);
     let mut back_poly = poly.to_vec();
     back_poly.reverse();
     let (back_any, back_other) = probe.sees(shape, &back_poly, -n);
-    match (front_any > 0, back_any > 0) {
+    // Half a side's rays must reach other shapes for it to count as facing
+    // them: a few grazing hits on a coplanar neighbour (a box standing on the
+    // floor) do not count.
+    let (front_out, back_out) = (2 * front_other >= K * K, 2 * back_other >= K * K);
+    match (front_out, back_out) {
+        (true, true) => Sides::Both,
         (false, true) => Sides::Back,
-        // Half the back's rays must reach other shapes: a few grazing hits on a
-        // coplanar neighbour (a box standing on the floor) do not count.
-        (true, true) if 2 * back_other >= K * K => Sides::Both,
-        _ => Sides::Front,
+        (true, false) => Sides::Front,
+        // Neither side sees much of other shapes (a closed room, a lone
+        // object): keep the side that sees anything.
+        (false, false) if front_any == 0 && back_any > 0 => Sides::Back,
+        (false, false) => Sides::Front,
     }
 }

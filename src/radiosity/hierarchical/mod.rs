@@ -23,12 +23,15 @@
 //! function of the input and the seed, done in node and link order, so the
 //! result does not depend on the number of threads.
 
+mod cluster;
 mod link;
 mod tree;
 
+pub use cluster::{is_cluster, Cluster, Clusters, CLUSTER};
 pub use link::Link;
 pub use tree::{Contact, Hierarchy, Node};
 
+use self::cluster::{pull_clusters, push_clusters, radiance_of, refine_cluster_link};
 use self::link::{oracle, LinkContext, Split};
 use super::mesh::{Element, Patch, PatchGrid};
 use super::{RadiosityError, RadiosityMesh};
@@ -58,6 +61,9 @@ pub struct HierarchicalOptions {
     /// Also refine on Hanrahan's plain BF product `ρ · B_src · F` (not
     /// only on the errors the spreads measure): more links, more robust.
     pub bf_plain: bool,
+    /// Start from a volume hierarchy over the patches and one self-link of
+    /// its root (see [`cluster`]) instead of linking every pair of patches.
+    pub clustering: bool,
 }
 
 impl Default for HierarchicalOptions {
@@ -70,6 +76,7 @@ impl Default for HierarchicalOptions {
             max_refinements: 32,
             seed: 0,
             bf_plain: false,
+            clustering: false,
         }
     }
 }
@@ -85,6 +92,11 @@ pub struct RefinementRecord {
     pub leaves: usize,
     /// Links split in this pass.
     pub split: usize,
+    /// Links with a cluster at one end or both.
+    pub cluster_links: usize,
+    /// Seconds spent making this pass's links (pass 0: the initial linking;
+    /// with clustering, pass 1 holds the top-down linking from the root).
+    pub refine_seconds: f64,
     /// Gathering iterations of the solve that followed.
     pub iterations: usize,
     /// Seconds since the start.
@@ -100,6 +112,8 @@ pub struct HierarchicalSolution {
     pub links: Vec<Link>,
     /// Radiance of every node (leaves: the solution; interior: area averages).
     pub radiance: Vec<Rgb>,
+    /// Radiance of every cluster (area average of its contents).
+    pub cluster_radiance: Vec<Rgb>,
     /// One record per refinement pass.
     pub log: Vec<RefinementRecord>,
 }
@@ -114,6 +128,12 @@ impl HierarchicalSolution {
     pub fn memory_bytes(&self) -> usize {
         self.hierarchy.nodes.len() * (std::mem::size_of::<Node>() + 2 * std::mem::size_of::<Rgb>())
             + self.links.len() * std::mem::size_of::<Link>()
+            + self.hierarchy.clusters.memory_bytes()
+    }
+
+    /// Number of links with a cluster at one end or both.
+    pub fn cluster_link_count(&self) -> usize {
+        self.links.iter().filter(|l| is_cluster(l.recv) || is_cluster(l.src)).count()
     }
 
     /// The leaves as a [`RadiosityMesh`] (one patch per input patch, its
@@ -213,9 +233,15 @@ pub fn solve_hierarchical(
         mark_contact(&mut hierarchy, &bvh, &tri_shape, root, contact_distance, opts.min_area);
     }
     let frontier = free_frontier(&hierarchy);
-    // Initial linking: every ordered pair of facing free nodes of the
-    // frontier (the patches themselves unless something rests on them).
-    let links: Vec<Link> = {
+    let clusters = if opts.clustering { Clusters::build(&hierarchy, &frontier) } else { None };
+    let links: Vec<Link> = if let Some(c) = clusters {
+        // Clustering: one self-link of the root cluster, refined top-down
+        // by the first refinement pass.
+        hierarchy.clusters = c;
+        vec![Link { recv: CLUSTER, src: CLUSTER, f: 0.0, v: 1.0, fu: f32::INFINITY, df: 0.0 }]
+    } else {
+        // Initial linking: every ordered pair of facing free nodes of the
+        // frontier (the patches themselves unless something rests on them).
         let ctx = LinkContext { h: &hierarchy, bvh: &bvh, rays: opts.visibility_rays, seed: opts.seed };
         frontier
             .par_iter()
@@ -226,9 +252,17 @@ pub fn solve_hierarchical(
             .collect()
     };
     let n = hierarchy.nodes.len();
-    let mut sol = HierarchicalSolution { hierarchy, links, radiance: vec![Rgb::ZERO; n], log: Vec::new() };
+    let mut sol = HierarchicalSolution {
+        hierarchy,
+        links,
+        radiance: vec![Rgb::ZERO; n],
+        cluster_radiance: Vec::new(),
+        log: Vec::new(),
+    };
     let mut pass = 0;
     let mut split = 0;
+    // Pass 0's links come from the initial linking.
+    let mut refine_seconds = t0.elapsed().as_secs_f64();
     let mut last = false;
     loop {
         let iterations = gather_to_convergence(&mut sol, opts.tolerance, emitted_power);
@@ -237,7 +271,9 @@ pub fn solve_hierarchical(
             links: sol.links.len(),
             leaves: sol.leaf_count(),
             split,
+            cluster_links: sol.cluster_link_count(),
             iterations,
+            refine_seconds,
             time: t0.elapsed().as_secs_f64(),
         };
         sol.log.push(rec);
@@ -256,7 +292,9 @@ pub fn solve_hierarchical(
         }
         let mean = if area > 0.0 { (sum / area) as f32 } else { 0.0 };
         let epsilon = opts.bf_epsilon * if mean > 0.0 { mean } else { scale };
+        let t_refine = Instant::now();
         split = refine(&mut sol, &bvh, opts, epsilon);
+        refine_seconds = t_refine.elapsed().as_secs_f64();
         if split == 0 {
             break;
         }
@@ -349,23 +387,33 @@ fn gather_to_convergence(sol: &mut HierarchicalSolution, tol: f64, emitted_power
     // Links are sorted by receiver: gather each receiver's run in parallel.
     let runs = receiver_runs(&sol.links);
     let mut gathered = vec![Rgb::ZERO; n];
+    let mut gathered_c = vec![Rgb::ZERO; sol.hierarchy.clusters.clusters.len()];
+    if sol.cluster_radiance.len() != gathered_c.len() {
+        pull_clusters(&sol.hierarchy, &sol.radiance, &mut sol.cluster_radiance);
+    }
     for it in 1..=1000 {
-        let b = &sol.radiance;
+        let (b, bc) = (&sol.radiance, &sol.cluster_radiance);
         let links = &sol.links;
         let sums: Vec<(u32, Rgb)> = runs
             .par_iter()
             .map(|r| {
                 let mut acc = Rgb::ZERO;
                 for l in &links[r.clone()] {
-                    acc += b[l.src as usize] * l.f;
+                    acc += radiance_of(b, bc, l.src) * l.f;
                 }
                 (links[r.start].recv, acc)
             })
             .collect();
         gathered.iter_mut().for_each(|g| *g = Rgb::ZERO);
+        gathered_c.iter_mut().for_each(|g| *g = Rgb::ZERO);
         for (i, g) in sums {
-            gathered[i as usize] = g;
+            if is_cluster(i) {
+                gathered_c[(i & !CLUSTER) as usize] = g;
+            } else {
+                gathered[i as usize] = g;
+            }
         }
+        push_clusters(&sol.hierarchy.clusters, &mut gathered_c, &mut gathered);
         let h = &sol.hierarchy;
         let new: Vec<Vec<(u32, Rgb)>> =
             (0..h.roots as u32).into_par_iter().map(|r| push_pull(h, &gathered, r)).collect();
@@ -380,6 +428,7 @@ fn gather_to_convergence(sol: &mut HierarchicalSolution, tol: f64, emitted_power
                 sol.radiance[i as usize] = v;
             }
         }
+        pull_clusters(&sol.hierarchy, &sol.radiance, &mut sol.cluster_radiance);
         if change <= tol * emitted_power {
             return it;
         }
@@ -447,6 +496,38 @@ fn push_pull_rec(
 /// chosen nodes (in node order) and replaces split links by links to the
 /// children. Returns the number of split links.
 fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions, epsilon: f32) -> usize {
+    // Cluster links first (they only reach clusters and frontier nodes,
+    // which subdivision below does not change), recursively in one pass.
+    let (cluster_links, surface_links): (Vec<Link>, Vec<Link>) =
+        sol.links.iter().partition(|l| is_cluster(l.recv) || is_cluster(l.src));
+    sol.links = surface_links;
+    let (mut from_clusters, cluster_split) = if cluster_links.is_empty() {
+        (Vec::new(), 0)
+    } else {
+        let ctx = LinkContext { h: &sol.hierarchy, bvh, rays: opts.visibility_rays, seed: opts.seed };
+        let (b, bc) = (&sol.radiance, &sol.cluster_radiance);
+        let parts: Vec<(Vec<Link>, bool)> = cluster_links
+            .par_iter()
+            .map(|l| {
+                let mut out = Vec::new();
+                let split = refine_cluster_link(&ctx, b, bc, l.recv, l.src, Some(l), epsilon, &mut out);
+                (out, split)
+            })
+            .collect();
+        // Counted as the links the splits produced: one root self-link
+        // becomes thousands, and the early stop must not take that for
+        // a pass that changed little.
+        let split = parts.iter().filter(|p| p.1).map(|p| p.0.len()).sum();
+        (parts.into_iter().flat_map(|p| p.0).collect::<Vec<Link>>(), split)
+    };
+    let split = refine_surfaces(sol, bvh, opts, epsilon);
+    sol.links.append(&mut from_clusters);
+    sol.links.par_sort_unstable_by_key(|l| ((l.recv as u64) << 32) | l.src as u64);
+    split + cluster_split
+}
+
+/// Refinement of the links between quadtree nodes (see [`refine`]).
+fn refine_surfaces(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions, epsilon: f32) -> usize {
     let decisions: Vec<Split> = {
         let h = &sol.hierarchy;
         let b = &sol.radiance;
@@ -482,7 +563,7 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
     }
     let h = &sol.hierarchy;
     let ctx = LinkContext { h, bvh, rays: opts.visibility_rays, seed: opts.seed };
-    let mut links: Vec<Link> = sol
+    let links: Vec<Link> = sol
         .links
         .par_iter()
         .zip(decisions.par_iter())
@@ -501,7 +582,6 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
             }))
         })
         .collect();
-    links.par_sort_unstable_by_key(|l| ((l.recv as u64) << 32) | l.src as u64);
     sol.links = links;
     let n = sol.hierarchy.nodes.len();
     // New nodes start from their parent's radiance (a good initial guess).

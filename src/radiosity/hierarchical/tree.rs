@@ -87,6 +87,8 @@ pub struct Hierarchy {
     pub shape: Vec<u32>,
     /// Contact state of each node ([`Contact`]).
     pub contact: Vec<Contact>,
+    /// The volume hierarchy above the patches (empty without clustering).
+    pub clusters: super::cluster::Clusters,
 }
 
 /// Whether a node is covered by geometry lying on it (a box standing on
