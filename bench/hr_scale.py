@@ -16,7 +16,7 @@ is quadratic in s).
 """
 import argparse, json, os, random, re, subprocess, sys, time
 
-def write_room(path, n, seed=1):
+def write_room(path, n, seed=1, instanced=False):
     rng = random.Random(seed)
     W, H, D = 10.0, 4.0, 10.0
     out = []
@@ -44,13 +44,21 @@ def write_room(path, n, seed=1):
     cells = [(i, j, l) for i in range(k) for j in range(k // 2 + 1) for l in range(k)]
     rng.shuffle(cells)
     a = 0.12
+    idx = [0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5]
+    if instanced:
+        v = [(dx * a, dy * a, dz * a) for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
+        pts = " ".join("%.5f %.5f %.5f" % p for p in v)
+        out.append('ObjectBegin "cube"\nShape "trianglemesh" "point3 P" [ %s ] "integer indices" [ %s ]\nObjectEnd\n'
+                   % (pts, " ".join(map(str, idx))))
     sx, sy, sz = (W - 1.0) / k, (H - 0.9) / (k // 2 + 1), (D - 1.0) / k
     for (i, j, l) in cells[:n]:
         x = 0.5 + (i + rng.uniform(0.1, 0.9 - a / sx if a < sx else 0.1)) * sx
         y = 0.3 + (j + rng.uniform(0.1, 0.5)) * sy
         z = 0.5 + (l + rng.uniform(0.1, 0.9 - a / sz if a < sz else 0.1)) * sz
+        if instanced:
+            out.append('AttributeBegin Translate %.5f %.5f %.5f ObjectInstance "cube" AttributeEnd\n' % (x, y, z))
+            continue
         v = [(x + dx * a, y + dy * a, z + dz * a) for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
-        idx = [0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5]
         pts = " ".join("%.5f %.5f %.5f" % p for p in v)
         out.append('Shape "trianglemesh" "point3 P" [ %s ] "integer indices" [ %s ]\n' % (pts, " ".join(map(str, idx))))
     with open(path, "w") as f:

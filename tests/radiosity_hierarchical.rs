@@ -137,6 +137,11 @@ fn cornell_box_hierarchical_agrees_with_classical() {
 /// side 0.12 on a jittered grid (one shape per cube), as pbrt-v4 text: the
 /// clustering scale scene of `bench/hr_scale.py`, generated the same way.
 fn cube_room(n: usize) -> Scene {
+    cube_room_as(n, false)
+}
+
+/// [`cube_room`], the cubes as instances of one object when `instanced`.
+fn cube_room_as(n: usize, instanced: bool) -> Scene {
     let mut s = String::from("WorldBegin\nMaterial \"diffuse\" \"rgb reflectance\" [ 0.7 0.7 0.7 ]\n");
     let quad = |p: [[f32; 3]; 4]| {
         let pts: Vec<String> = p.iter().map(|v| format!("{} {} {}", v[0], v[1], v[2])).collect();
@@ -159,6 +164,23 @@ fn cube_room(n: usize) -> Scene {
         rng = eclat::sampler::mix64(rng);
         (rng >> 40) as f32 / (1u64 << 24) as f32
     };
+    const CUBE: &str = "[ 0 2 3 0 3 1 4 5 7 4 7 6 0 1 5 0 5 4 2 6 7 2 7 3 0 4 6 0 6 2 1 3 7 1 7 5 ]";
+    let a = 0.12f32;
+    let corners = |x: f32, y: f32, z: f32| -> String {
+        let v: Vec<String> = (0..8)
+            .map(|c| {
+                let (dx, dy, dz) = ((c >> 2) & 1, (c >> 1) & 1, c & 1);
+                format!("{} {} {}", x + dx as f32 * a, y + dy as f32 * a, z + dz as f32 * a)
+            })
+            .collect();
+        v.join(" ")
+    };
+    if instanced {
+        s += &format!(
+            "ObjectBegin \"cube\"\nShape \"trianglemesh\" \"point3 P\" [ {} ] \"integer indices\" {CUBE}\nObjectEnd\n",
+            corners(0.0, 0.0, 0.0)
+        );
+    }
     let mut placed = 0;
     'outer: for i in 0..k {
         for j in 0..k / 2 + 1 {
@@ -167,20 +189,17 @@ fn cube_room(n: usize) -> Scene {
                     break 'outer;
                 }
                 placed += 1;
-                let a = 0.12f32;
                 let x = 0.5 + (i as f32 + 0.1 + 0.5 * next()) * sx;
                 let y = 0.3 + (j as f32 + 0.1 + 0.4 * next()) * sy;
                 let z = 0.5 + (l as f32 + 0.1 + 0.5 * next()) * sz;
-                let v: Vec<String> = (0..8)
-                    .map(|c| {
-                        let (dx, dy, dz) = ((c >> 2) & 1, (c >> 1) & 1, c & 1);
-                        format!("{} {} {}", x + dx as f32 * a, y + dy as f32 * a, z + dz as f32 * a)
-                    })
-                    .collect();
-                s += &format!(
-                    "Shape \"trianglemesh\" \"point3 P\" [ {} ] \"integer indices\" [ 0 2 3 0 3 1 4 5 7 4 7 6 0 1 5 0 5 4 2 6 7 2 7 3 0 4 6 0 6 2 1 3 7 1 7 5 ]\n",
-                    v.join(" ")
-                );
+                if instanced {
+                    s += &format!("AttributeBegin Translate {x} {y} {z} ObjectInstance \"cube\" AttributeEnd\n");
+                } else {
+                    s += &format!(
+                        "Shape \"trianglemesh\" \"point3 P\" [ {} ] \"integer indices\" {CUBE}\n",
+                        corners(x, y, z)
+                    );
+                }
             }
         }
     }
@@ -307,4 +326,50 @@ fn clustered_uniform_enclosure_is_e_over_one_minus_rho() {
         let rel = (v.g as f64 - expected).abs() / expected;
         assert!(rel < 0.005, "leaf {i}: {} vs {expected}", v.g);
     }
+}
+
+/// Instanced radiosity: cubes placed as instances of one object give the
+/// same solution as the same cubes written out, with radiance per instance
+/// (each patch knows its instance), while the shadow rays go through the
+/// shared object BVH: the occluders take a fraction of the memory.
+#[test]
+fn instanced_radiosity_matches_copies_with_shared_geometry() {
+    use eclat::radiosity::hierarchical::{solve_hierarchical_in, Occluders, PatchOccluders, SceneOccluders};
+    let opts = HierarchicalOptions { bf_epsilon: 0.05, min_area: 2e-3, clustering: true, ..Default::default() };
+    let copies = cube_room_as(200, false);
+    let instanced = cube_room_as(200, true);
+    assert_eq!(instanced.instances.len(), 200);
+    let (pc, pi) = (
+        RadiosityMesh::build(&copies, Subdivision::MaxArea(f32::MAX)).unwrap(),
+        RadiosityMesh::build(&instanced, Subdivision::MaxArea(f32::MAX)).unwrap(),
+    );
+    assert_eq!(pc.patches.len(), pi.patches.len());
+    let per_instance = pi.patches.iter().filter(|p| p.instance != eclat::radiosity::NO_INSTANCE).count();
+    assert_eq!(per_instance, 200 * 6, "six faces per instance");
+    let (oc, oi) = (PatchOccluders::new(&pc), SceneOccluders::new(&instanced));
+    let a = solve_hierarchical_in(&pc, &oc, &opts, &mut |_, _| {}).unwrap();
+    let b = solve_hierarchical_in(&pi, &oi, &opts, &mut |_, _| {}).unwrap();
+    let ((ma, ba), (mb, bb)) = (a.leaf_mesh(), b.leaf_mesh());
+    let (ra, rb) = (room_means(&ma, &ba), room_means(&mb, &bb));
+    eprintln!(
+        "copies: walls {:.5} cubes {:.5}, occluders {} B; instanced: walls {:.5} cubes {:.5}, occluders {} B",
+        ra.0,
+        ra.1,
+        oc.memory_bytes(),
+        rb.0,
+        rb.1,
+        oi.memory_bytes()
+    );
+    assert!((ra.0 - rb.0).abs() <= 0.005 * ra.0 && (ra.1 - rb.1).abs() <= 0.01 * ra.1);
+    // Instances differ in light: the cubes' radiances are not all equal.
+    let cube_b: Vec<f32> = mb
+        .elements
+        .iter()
+        .zip(&bb)
+        .filter(|(e, _)| mb.patches[e.patch as usize].instance != eclat::radiosity::NO_INSTANCE)
+        .map(|(_, v)| v.average())
+        .collect();
+    let (lo, hi) = cube_b.iter().fold((f32::MAX, 0.0f32), |(l, h), &v| (l.min(v), h.max(v)));
+    assert!(hi > 2.0 * lo, "per-instance radiance: {lo} .. {hi}");
+    assert!(2 * oi.memory_bytes() < oc.memory_bytes(), "{} vs {}", oi.memory_bytes(), oc.memory_bytes());
 }

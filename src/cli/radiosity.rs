@@ -195,8 +195,10 @@ fn solver_of(s: SolverArg) -> Solver {
 pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
     let t_start = Instant::now();
     let (scene, name) = load_scene(a.scene.as_deref())?;
-    // Radiosity meshes world-space triangles: instances become copies.
-    let mut scene = if scene.instances.is_empty() { scene } else { scene.flatten_instances() };
+    // Classical radiosity meshes world-space triangles: instances become
+    // copies. The hierarchical solver keeps them (shared object BVHs).
+    let flatten = !scene.instances.is_empty() && a.method != MethodArg::Hierarchical;
+    let mut scene = if flatten { scene.flatten_instances() } else { scene };
     if let Some((w, h)) = a.resolution {
         scene.film.xresolution = w;
         scene.film.yresolution = h;

@@ -8,7 +8,8 @@ use super::Failure;
 use eclat::radiosity::display::{render_solution, SolutionView};
 use eclat::radiosity::export::{write_json, write_ply};
 use eclat::radiosity::hierarchical::{
-    patch_diagonal, solve_hierarchical, HierarchicalOptions, HierarchicalSolution, RefinementRecord,
+    patch_diagonal, solve_hierarchical_in, HierarchicalOptions, HierarchicalSolution, Occluders, PatchOccluders,
+    RefinementRecord, SceneOccluders,
 };
 use eclat::radiosity::interpolate::vertex_radiance;
 use eclat::radiosity::{RadiosityMesh, Subdivision};
@@ -84,19 +85,35 @@ pub fn run(
                 snapshot_err = Some(Failure::runtime(e.to_string()));
             }
         };
-        let sol = solve_hierarchical(&patches, &opts, &mut observer).map_err(|e| Failure::input(e.to_string()))?;
+        // Instances are traced through their shared object BVHs, when every
+        // surface is an opaque triangle mesh (the patches are the meshes; an
+        // exact quadric would shadow its own tessellation).
+        let meshes_only = scene
+            .shapes
+            .iter()
+            .chain(scene.objects.iter().flat_map(|o| o.shapes.iter()))
+            .all(|s| matches!(s.surface, eclat::scene::Surface::Mesh) && s.is_opaque());
+        let occluders: Box<dyn Occluders> = if scene.instances.is_empty() || !meshes_only {
+            Box::new(PatchOccluders::new(&patches))
+        } else {
+            Box::new(SceneOccluders::new(scene))
+        };
+        let sol = solve_hierarchical_in(&patches, occluders.as_ref(), &opts, &mut observer)
+            .map_err(|e| Failure::input(e.to_string()))?;
         if let Some(e) = snapshot_err {
             return Err(e);
         }
         let solve_time = t0.elapsed().as_secs_f64();
         let (mesh, b) = sol.leaf_mesh();
         eprintln!(
-            "solve (hierarchical): {} passes, {} leaves, {} links, {} levels, {:.1} MiB, {:.2} s",
+            "solve (hierarchical): {} passes, {} leaves, {} links, {} levels, {:.1} MiB solution + {:.1} MiB occluders{}, {:.2} s",
             sol.log.len(),
             mesh.len(),
             sol.links.len(),
             sol.hierarchy.max_level() as u32 + 1,
             sol.memory_bytes() as f64 / 1048576.0,
+            occluders.memory_bytes() as f64 / 1048576.0,
+            if scene.instances.is_empty() || !meshes_only { "" } else { " (instanced)" },
             solve_time
         );
         let t3 = Instant::now();
@@ -121,6 +138,8 @@ pub fn run(
                 "clusters": sol.hierarchy.clusters.clusters.len(),
                 "visibility_rays": opts.visibility_rays,
                 "memory_bytes": sol.memory_bytes(),
+                "occluder_bytes": occluders.memory_bytes(),
+                "instances": scene.instances.len(),
                 "solve_seconds": solve_time,
             },
             "passes": sol.log,

@@ -44,11 +44,29 @@ pub enum PatchGrid {
     Adaptive,
 }
 
+/// [`Patch::instance`] of patches that are not part of an object instance.
+pub const NO_INSTANCE: u32 = u32::MAX;
+
+/// One oriented input polygon before meshing.
+struct PolygonRecord {
+    shape: u32,
+    instance: u32,
+    poly: Vec<Vec3>,
+    normal: Vec3,
+    area: f32,
+    rho: Rgb,
+    emission: Rgb,
+}
+
 /// An input polygon (triangle or planar convex quad) of one scene shape.
 #[derive(Clone, Debug)]
 pub struct Patch {
-    /// Scene shape it comes from.
+    /// Shape it comes from: an index into `Scene::shapes`, or for instanced
+    /// geometry `scene.shapes.len()` plus the shape's position among all
+    /// objects' shapes (the ids of [`crate::integrator::World`]).
     pub shape: u32,
+    /// Index into `Scene::instances`, or [`NO_INSTANCE`].
+    pub instance: u32,
     /// Corners in counter-clockwise order seen from the front (3 or 4 used).
     pub corners: [Vec3; 4],
     /// Number of corners (3 or 4).
@@ -126,14 +144,33 @@ pub struct RadiosityMesh {
 }
 
 impl RadiosityMesh {
-    /// Builds patches and elements for every shape of `scene`.
+    /// Builds patches and elements for every shape of `scene`, instances
+    /// included: each object's polygons and their orientation are worked out
+    /// once (a template, at the object's first placement) and placed by
+    /// every instance, whose patches carry the instance's index.
     pub fn build(scene: &Scene, subdivision: Subdivision) -> Result<RadiosityMesh, RadiosityError> {
         let mut out = RadiosityMesh::default();
-        let mut polys: Vec<(u32, Vec<Vec3>, Vec3, f32, Rgb, Rgb)> = Vec::new();
+        let mut polys: Vec<PolygonRecord> = Vec::new();
         let probe = Probe::new(scene);
         let (mut flipped, mut doubled) = (0usize, 0usize);
         let mut warned = std::collections::HashSet::new();
-        for (si, shape) in scene.shapes.iter().enumerate() {
+        // (global shape id, instance, shape, placement): the scene's own
+        // shapes, then every instance's object shapes (ids as in `World`).
+        let mut object_first = Vec::with_capacity(scene.objects.len());
+        let mut acc = scene.shapes.len() as u32;
+        for o in &scene.objects {
+            object_first.push(acc);
+            acc += o.shapes.len() as u32;
+        }
+        let own = scene.shapes.iter().enumerate().map(|(i, s)| (i as u32, NO_INSTANCE, s, None));
+        let placed = scene.instances.iter().enumerate().flat_map(|(k, inst)| {
+            let first = object_first.get(inst.object).copied().unwrap_or(0);
+            let shapes = scene.objects.get(inst.object).map(|o| o.shapes.as_slice()).unwrap_or(&[]);
+            shapes.iter().enumerate().map(move |(j, s)| (first + j as u32, k as u32, s, Some(inst.world_from_object)))
+        });
+        // Object shape id → its polygons in object space with their sides.
+        let mut templates: HashMap<u32, Vec<(Vec<Vec3>, Vec3, Sides)>> = HashMap::new();
+        for (si, instance, shape, placement) in own.chain(placed) {
             let named = scene.materials.get(shape.material).ok_or_else(|| RadiosityError::Invalid {
                 message: format!("{}: material index {} out of range", shape.origin, shape.material),
             })?;
@@ -146,35 +183,74 @@ impl RadiosityMesh {
                 ));
             }
             let rho = scene.material_albedo(shape.material);
-            let emission = shape.emission.map(|e| e.radiance).unwrap_or(Rgb::ZERO);
+            // pbrt-v4 ignores area lights inside object instances.
+            let emission =
+                if placement.is_some() { Rgb::ZERO } else { shape.emission.map(|e| e.radiance).unwrap_or(Rgb::ZERO) };
             let two_sided = shape.emission.map(|e| e.two_sided).unwrap_or(false) && !emission.is_black();
+            let place = |poly: &[Vec3], n: Vec3| -> (Vec<Vec3>, Vec3) {
+                let Some(m) = placement else { return (poly.to_vec(), n) };
+                let mut w: Vec<Vec3> = poly.iter().map(|&p| m.transform_point3(p)).collect();
+                // A mirroring placement reverses the winding; keep the front side.
+                if m.determinant() < 0.0 {
+                    w.reverse();
+                }
+                let nm = crate::math::Mat3::from_mat4(m).inverse().transpose();
+                (w, (nm * n).normalize_or_zero())
+            };
             let mut degenerate = 0usize;
-            for (poly, n, area) in group_polygons(&shape.mesh, &mut degenerate) {
-                // Emitters keep the scene's sidedness; reflectors are oriented
-                // toward the rest of the scene (see `orient`).
-                let sides = if emission.is_black() {
-                    orient(&probe, si as u32, &poly, n)
-                } else if two_sided {
-                    Sides::Both
-                } else {
-                    Sides::Front
+            let fresh = placement.is_none() || !templates.contains_key(&si);
+            if fresh {
+                let mut template = Vec::new();
+                for (poly, n, _) in group_polygons(&shape.mesh, &mut degenerate) {
+                    // Emitters keep the scene's sidedness; reflectors are oriented
+                    // toward the rest of the scene (see `orient`).
+                    let (wp, wn) = place(&poly, n);
+                    let sides = if emission.is_black() {
+                        orient(&probe, (si, instance), &wp, wn)
+                    } else if two_sided {
+                        Sides::Both
+                    } else {
+                        Sides::Front
+                    };
+                    match sides {
+                        Sides::Back => flipped += 1,
+                        Sides::Both if emission.is_black() => doubled += 1,
+                        _ => {}
+                    }
+                    template.push((poly, n, sides));
+                }
+                if degenerate > 0 {
+                    out.warnings.push(format!("{}: skipped {degenerate} zero-area triangles", shape.origin));
+                }
+                templates.insert(si, template);
+            }
+            let template = &templates[&si];
+            for (poly, n, sides) in template {
+                let (wp, wn) = place(poly, *n);
+                let (area, _) = polygon_area_centroid(&wp);
+                if !(area > 0.0) {
+                    continue;
+                }
+                let rec = |p: Vec<Vec3>, n: Vec3| PolygonRecord {
+                    shape: si,
+                    instance,
+                    poly: p,
+                    normal: n,
+                    area,
+                    rho,
+                    emission,
                 };
                 if matches!(sides, Sides::Back | Sides::Both) {
-                    let mut back = poly.clone();
+                    let mut back = wp.clone();
                     back.reverse();
-                    polys.push((si as u32, back, -n, area, rho, emission));
+                    polys.push(rec(back, -wn));
                 }
                 if matches!(sides, Sides::Front | Sides::Both) {
-                    polys.push((si as u32, poly, n, area, rho, emission));
-                }
-                match sides {
-                    Sides::Back => flipped += 1,
-                    Sides::Both if emission.is_black() => doubled += 1,
-                    _ => {}
+                    polys.push(rec(wp, wn));
                 }
             }
-            if degenerate > 0 {
-                out.warnings.push(format!("{}: skipped {degenerate} zero-area triangles", shape.origin));
+            if placement.is_none() {
+                templates.remove(&si);
             }
         }
         if flipped > 0 || doubled > 0 {
@@ -188,28 +264,19 @@ impl RadiosityMesh {
         let max_area = match subdivision {
             Subdivision::MaxArea(a) if a > 0.0 && a.is_finite() => a,
             Subdivision::Elements(n) if n > 0 => {
-                let total: f32 = polys.iter().map(|p| p.3).sum();
+                let total: f32 = polys.iter().map(|p| p.area).sum();
                 total / n as f32
             }
             _ => return Err(RadiosityError::Invalid { message: "element size must be positive".into() }),
         };
-        for (shape, poly, normal, area, reflectance, emission) in polys {
-            out.add_patch(shape, &poly, normal, area, reflectance, emission, max_area);
+        for p in polys {
+            out.add_patch(&p, max_area);
         }
         Ok(out)
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn add_patch(
-        &mut self,
-        shape: u32,
-        poly: &[Vec3],
-        normal: Vec3,
-        area: f32,
-        reflectance: Rgb,
-        emission: Rgb,
-        max_area: f32,
-    ) {
+    fn add_patch(&mut self, rec: &PolygonRecord, max_area: f32) {
+        let (poly, normal, area) = (rec.poly.as_slice(), rec.normal, rec.area);
         let pi = self.patches.len() as u32;
         let e0 = self.elements.len() as u32;
         let v0 = self.vertices.len() as u32;
@@ -267,13 +334,14 @@ impl RadiosityMesh {
             PatchGrid::Triangle { n }
         };
         self.patches.push(Patch {
-            shape,
+            shape: rec.shape,
+            instance: rec.instance,
             corners,
             n_corners: poly.len() as u8,
             normal,
             area,
-            reflectance,
-            emission,
+            reflectance: rec.rho,
+            emission: rec.emission,
             elements: e0..self.elements.len() as u32,
             vertices: v0..self.vertices.len() as u32,
             grid,
@@ -430,14 +498,19 @@ enum Sides {
 /// Probe rays per polygon side: a K × K stratified set.
 const K: u32 = 6;
 
-/// Ray probe over the scene's triangles, to see what each side of a polygon faces.
-struct Probe {
-    bvh: crate::accel::Bvh,
-    shape_of: Vec<u32>,
+/// Ray probe over the scene, to see what each side of a polygon faces: the
+/// scene's triangles in one BVH, or with instances the renderer's two-level
+/// [`crate::integrator::World`] (shared object BVHs).
+enum Probe<'a> {
+    Flat { bvh: crate::accel::Bvh, shape_of: Vec<u32> },
+    Instanced(Box<crate::integrator::World<'a>>),
 }
 
-impl Probe {
-    fn new(scene: &Scene) -> Probe {
+impl<'a> Probe<'a> {
+    fn new(scene: &'a Scene) -> Probe<'a> {
+        if !scene.instances.is_empty() {
+            return Probe::Instanced(Box::new(crate::integrator::World::new(scene)));
+        }
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut shape_of = Vec::with_capacity(scene.triangle_count());
         for (si, shape) in scene.shapes.iter().enumerate() {
@@ -446,12 +519,22 @@ impl Probe {
                 shape_of.push(si as u32);
             }
         }
-        Probe { bvh: crate::accel::Bvh::build(&tris), shape_of }
+        Probe::Flat { bvh: crate::accel::Bvh::build(&tris), shape_of }
+    }
+
+    /// What the ray hits first: `None`, or whether it is (shape, instance) `own`.
+    fn hit_is_own(&self, ray: &crate::geometry::Ray, own: (u32, u32)) -> Option<bool> {
+        match self {
+            Probe::Flat { bvh, shape_of } => {
+                bvh.intersect(ray, f32::INFINITY).map(|h| shape_of[h.prim as usize] == own.0)
+            }
+            Probe::Instanced(w) => w.intersect(ray, f32::INFINITY).map(|h| (h.shape, h.instance) == own),
+        }
     }
 
     /// Counts (rays that hit anything, rays that hit another shape) out of a
     /// fixed stratified set leaving `poly` on the side of `n`.
-    fn sees(&self, shape: u32, poly: &[Vec3], n: Vec3) -> (u32, u32) {
+    fn sees(&self, own: (u32, u32), poly: &[Vec3], n: Vec3) -> (u32, u32) {
         use crate::geometry::{intersect::offset_ray_origin, Ray};
         use crate::math::sampling::cosine_hemisphere;
         let frame = crate::math::Frame::from_normal(n);
@@ -464,9 +547,9 @@ impl Probe {
             let u = crate::math::Vec2::new(((k % K) as f32 + 0.5) / K as f32, ((k / K) as f32 + 0.5) / K as f32);
             let d = frame.to_world(cosine_hemisphere(u));
             let ray = Ray::new(offset_ray_origin(o, n, d), d);
-            if let Some(h) = self.bvh.intersect(&ray, f32::INFINITY) {
+            if let Some(is_own) = self.hit_is_own(&ray, own) {
                 any += 1;
-                if self.shape_of[h.prim as usize] != shape {
+                if !is_own {
                     other += 1;
                 }
             }
@@ -481,11 +564,11 @@ impl Probe {
 /// faces the scene when it sees *other* shapes: keep the side that does (not
 /// one that sees only its own shape, the inside of a closed box), both when
 /// both do (a free-standing panel).
-fn orient(probe: &Probe, shape: u32, poly: &[Vec3], n: Vec3) -> Sides {
-    let (front_any, front_other) = probe.sees(shape, poly, n);
+fn orient(probe: &Probe, own: (u32, u32), poly: &[Vec3], n: Vec3) -> Sides {
+    let (front_any, front_other) = probe.sees(own, poly, n);
     let mut back_poly = poly.to_vec();
     back_poly.reverse();
-    let (back_any, back_other) = probe.sees(shape, &back_poly, -n);
+    let (back_any, back_other) = probe.sees(own, &back_poly, -n);
     // Half a side's rays must reach other shapes for it to count as facing
     // them: a few grazing hits on a coplanar neighbour (a box standing on the
     // floor) do not count.

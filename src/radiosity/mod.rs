@@ -15,7 +15,7 @@ pub mod mesh;
 pub mod solve;
 
 pub use form_factor::{group_factor, point_to_polygon, FormFactorMethod, FormFactors};
-pub use mesh::{Element, Patch, PatchGrid, RadiosityMesh, Subdivision};
+pub use mesh::{Element, Patch, PatchGrid, RadiosityMesh, Subdivision, NO_INSTANCE};
 pub use solve::{ConvergenceRecord, RowSource, Solution, SolveOptions, Solver};
 
 /// Errors of the radiosity pipeline (bad input geometry, impossible settings).

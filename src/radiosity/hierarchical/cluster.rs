@@ -261,7 +261,7 @@ impl LinkContext<'_> {
                 continue;
             }
             let (ray, t_max) = spawn_ray_to(x, nx, y, ny);
-            if self.bvh.occluded(&ray, t_max) {
+            if self.occ.occluded(&ray, t_max) {
                 continue;
             }
             sum += (cx * cy / (d2 * d2)) as f64;

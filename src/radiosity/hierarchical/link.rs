@@ -1,8 +1,8 @@
 //! Links of hierarchical radiosity: a form factor with its visibility between
 //! two nodes, and the refinement oracle that decides whether to split them.
 
+use super::occluders::Occluders;
 use super::tree::{Hierarchy, Node};
-use crate::accel::Bvh;
 use crate::geometry::intersect::spawn_ray_to;
 use crate::radiosity::form_factor::point_to_polygon;
 use crate::sampler::mix64;
@@ -30,7 +30,7 @@ pub struct Link {
 /// Geometry and visibility for computing links.
 pub(super) struct LinkContext<'a> {
     pub h: &'a Hierarchy,
-    pub bvh: &'a Bvh,
+    pub occ: &'a dyn Occluders,
     pub rays: u32,
     pub seed: u64,
 }
@@ -146,7 +146,7 @@ impl LinkContext<'_> {
                 / (d2 * (d2 + soft) * (d2 + soft)).max(1e-30)
                 * d2;
             let (ray, t_max) = spawn_ray_to(x, r.normal, y, s.normal);
-            let v = !self.bvh.occluded(&ray, t_max);
+            let v = !self.occ.occluded(&ray, t_max);
             sum_w += w;
             if v {
                 sum_v += w;

@@ -25,17 +25,18 @@
 
 mod cluster;
 mod link;
+mod occluders;
 mod tree;
 
 pub use cluster::{is_cluster, Cluster, Clusters, CLUSTER};
 pub use link::Link;
+pub use occluders::{Occluders, Owner, PatchOccluders, SceneOccluders};
 pub use tree::{Contact, Hierarchy, Node};
 
 use self::cluster::{pull_clusters, push_clusters, radiance_of, refine_cluster_link};
 use self::link::{oracle, LinkContext, Split};
 use super::mesh::{Element, Patch, PatchGrid};
 use super::{RadiosityError, RadiosityMesh};
-use crate::accel::Bvh;
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -174,6 +175,7 @@ impl HierarchicalSolution {
             }
             mesh.patches.push(Patch {
                 shape: h.shape[root],
+                instance: h.instance[root],
                 corners: r.corners,
                 n_corners: r.n_corners,
                 normal: r.normal,
@@ -197,6 +199,18 @@ pub fn solve_hierarchical(
     opts: &HierarchicalOptions,
     observer: &mut dyn FnMut(&RefinementRecord, &HierarchicalSolution),
 ) -> Result<HierarchicalSolution, RadiosityError> {
+    solve_hierarchical_in(patches, &PatchOccluders::new(patches), opts, observer)
+}
+
+/// [`solve_hierarchical`] with shadow rays traced against `occluders`: a
+/// [`SceneOccluders`] traces an instanced scene through its shared object
+/// BVHs instead of world-space copies of every instance.
+pub fn solve_hierarchical_in(
+    patches: &RadiosityMesh,
+    occluders: &dyn Occluders,
+    opts: &HierarchicalOptions,
+    observer: &mut dyn FnMut(&RefinementRecord, &HierarchicalSolution),
+) -> Result<HierarchicalSolution, RadiosityError> {
     if !(opts.bf_epsilon > 0.0) || !opts.bf_epsilon.is_finite() {
         return Err(RadiosityError::Invalid {
             message: format!("bf-epsilon must be positive, got {}", opts.bf_epsilon),
@@ -212,12 +226,7 @@ pub fn solve_hierarchical(
     if hierarchy.roots == 0 {
         return Err(RadiosityError::Invalid { message: "the scene has no patches".into() });
     }
-    // Occluders: the input patches (refinement does not move geometry).
-    let (tris, owner) = patches.triangles();
-    let bvh = Bvh::build(&tris);
-    // Scene shape of each occluder triangle (for the contact probes).
-    let tri_shape: Vec<u32> =
-        owner.iter().map(|&e| patches.patches[patches.elements[e as usize].patch as usize].shape).collect();
+    let occ = occluders;
     let le_max = hierarchy.emission.iter().map(|e| e.max_component()).fold(0.0f32, f32::max);
     let scale = if le_max > 0.0 { le_max } else { 1.0 };
     let emitted_power: f64 = (0..hierarchy.roots)
@@ -230,7 +239,7 @@ pub fn solve_hierarchical(
     let mut hierarchy = hierarchy;
     let contact_distance = 1e-4 * patch_diagonal(patches);
     for root in 0..hierarchy.roots as u32 {
-        mark_contact(&mut hierarchy, &bvh, &tri_shape, root, contact_distance, opts.min_area);
+        mark_contact(&mut hierarchy, occ, root, contact_distance, opts.min_area);
     }
     let frontier = free_frontier(&hierarchy);
     let clusters = if opts.clustering { Clusters::build(&hierarchy, &frontier) } else { None };
@@ -242,7 +251,7 @@ pub fn solve_hierarchical(
     } else {
         // Initial linking: every ordered pair of facing free nodes of the
         // frontier (the patches themselves unless something rests on them).
-        let ctx = LinkContext { h: &hierarchy, bvh: &bvh, rays: opts.visibility_rays, seed: opts.seed };
+        let ctx = LinkContext { h: &hierarchy, occ, rays: opts.visibility_rays, seed: opts.seed };
         frontier
             .par_iter()
             .flat_map_iter(|&r| {
@@ -293,7 +302,7 @@ pub fn solve_hierarchical(
         let mean = if area > 0.0 { (sum / area) as f32 } else { 0.0 };
         let epsilon = opts.bf_epsilon * if mean > 0.0 { mean } else { scale };
         let t_refine = Instant::now();
-        split = refine(&mut sol, &bvh, opts, epsilon);
+        split = refine(&mut sol, occ, opts, epsilon);
         refine_seconds = t_refine.elapsed().as_secs_f64();
         if split == 0 {
             break;
@@ -330,9 +339,9 @@ pub fn patch_diagonal(mesh: &RadiosityMesh) -> f32 {
 /// on either side (a box's bottom lying on the floor)? All covered →
 /// covered, none → free, some → mixed, subdivided and its children
 /// classified (down to `min_area`, where the majority decides).
-fn mark_contact(h: &mut Hierarchy, bvh: &Bvh, tri_shape: &[u32], i: u32, distance: f32, min_area: f32) {
+fn mark_contact(h: &mut Hierarchy, occ: &dyn Occluders, i: u32, distance: f32, min_area: f32) {
     let n = h.nodes[i as usize];
-    let own = h.shape[n.patch as usize];
+    let own = (h.shape[n.patch as usize], h.instance[n.patch as usize]);
     // A 5×5 grid (cell centres) plus the inset corners.
     let mut points: Vec<crate::math::Vec3> =
         (0..25).map(|k| n.point_at(((k % 5) as f32 + 0.5) / 5.0, ((k / 5) as f32 + 0.5) / 5.0)).collect();
@@ -341,7 +350,7 @@ fn mark_contact(h: &mut Hierarchy, bvh: &Bvh, tri_shape: &[u32], i: u32, distanc
         .iter()
         .filter(|&&p| {
             let ray = crate::geometry::Ray::new(p - n.normal * distance, n.normal);
-            bvh.occluded_filtered(&ray, 2.0 * distance, |hit| tri_shape[hit.prim as usize] != own)
+            occ.occluded_by_other(&ray, 2.0 * distance, own)
         })
         .count();
     let state = if blocked == 0 {
@@ -359,7 +368,7 @@ fn mark_contact(h: &mut Hierarchy, bvh: &Bvh, tri_shape: &[u32], i: u32, distanc
     if state == Contact::Mixed {
         h.subdivide(i);
         for c in h.children(i) {
-            mark_contact(h, bvh, tri_shape, c, distance, min_area);
+            mark_contact(h, occ, c, distance, min_area);
         }
     }
 }
@@ -495,7 +504,7 @@ fn push_pull_rec(
 /// One refinement pass: evaluates the oracle on every link, subdivides the
 /// chosen nodes (in node order) and replaces split links by links to the
 /// children. Returns the number of split links.
-fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions, epsilon: f32) -> usize {
+fn refine(sol: &mut HierarchicalSolution, occ: &dyn Occluders, opts: &HierarchicalOptions, epsilon: f32) -> usize {
     // Cluster links first (they only reach clusters and frontier nodes,
     // which subdivision below does not change), recursively in one pass.
     let (cluster_links, surface_links): (Vec<Link>, Vec<Link>) =
@@ -504,7 +513,7 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
     let (mut from_clusters, cluster_split) = if cluster_links.is_empty() {
         (Vec::new(), 0)
     } else {
-        let ctx = LinkContext { h: &sol.hierarchy, bvh, rays: opts.visibility_rays, seed: opts.seed };
+        let ctx = LinkContext { h: &sol.hierarchy, occ, rays: opts.visibility_rays, seed: opts.seed };
         let (b, bc) = (&sol.radiance, &sol.cluster_radiance);
         let parts: Vec<(Vec<Link>, bool)> = cluster_links
             .par_iter()
@@ -520,18 +529,23 @@ fn refine(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions,
         let split = parts.iter().filter(|p| p.1).map(|p| p.0.len()).sum();
         (parts.into_iter().flat_map(|p| p.0).collect::<Vec<Link>>(), split)
     };
-    let split = refine_surfaces(sol, bvh, opts, epsilon);
+    let split = refine_surfaces(sol, occ, opts, epsilon);
     sol.links.append(&mut from_clusters);
     sol.links.par_sort_unstable_by_key(|l| ((l.recv as u64) << 32) | l.src as u64);
     split + cluster_split
 }
 
 /// Refinement of the links between quadtree nodes (see [`refine`]).
-fn refine_surfaces(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &HierarchicalOptions, epsilon: f32) -> usize {
+fn refine_surfaces(
+    sol: &mut HierarchicalSolution,
+    occ: &dyn Occluders,
+    opts: &HierarchicalOptions,
+    epsilon: f32,
+) -> usize {
     let decisions: Vec<Split> = {
         let h = &sol.hierarchy;
         let b = &sol.radiance;
-        let ctx = LinkContext { h, bvh, rays: opts.visibility_rays, seed: opts.seed ^ 0x5eed };
+        let ctx = LinkContext { h, occ, rays: opts.visibility_rays, seed: opts.seed ^ 0x5eed };
         sol.links
             .par_iter()
             .map(|l| {
@@ -562,7 +576,7 @@ fn refine_surfaces(sol: &mut HierarchicalSolution, bvh: &Bvh, opts: &Hierarchica
         sol.hierarchy.subdivide(i);
     }
     let h = &sol.hierarchy;
-    let ctx = LinkContext { h, bvh, rays: opts.visibility_rays, seed: opts.seed };
+    let ctx = LinkContext { h, occ, rays: opts.visibility_rays, seed: opts.seed };
     let links: Vec<Link> = sol
         .links
         .par_iter()

@@ -85,6 +85,8 @@ pub struct Hierarchy {
     pub emission: Vec<Rgb>,
     /// Scene shape of each patch.
     pub shape: Vec<u32>,
+    /// Instance of each patch (`NO_INSTANCE` outside instances).
+    pub instance: Vec<u32>,
     /// Contact state of each node ([`Contact`]).
     pub contact: Vec<Contact>,
     /// The volume hierarchy above the patches (empty without clustering).
@@ -124,6 +126,7 @@ impl Hierarchy {
             h.reflectance.push(p.reflectance);
             h.emission.push(p.emission);
             h.shape.push(p.shape);
+            h.instance.push(p.instance);
             h.contact.push(Contact::Free);
         }
         h.roots = h.nodes.len();
