@@ -26,3 +26,4 @@ pub mod sampler;
 pub mod scene;
 pub mod spectrum;
 pub mod texture;
+pub mod viewer;

@@ -2,12 +2,15 @@
 
 mod compare;
 mod convert;
+mod export;
 mod info;
 mod merge;
 mod progress;
 mod radiosity;
 mod radiosity_hierarchical;
 mod render;
+mod render_baked;
+mod view;
 mod view_factor;
 
 use clap::{Parser, Subcommand};
@@ -34,6 +37,10 @@ enum Command {
     Radiosity(radiosity::RadiosityArgs),
     /// Shape-to-shape view (configuration) factors with visibility.
     ViewFactor(view_factor::ViewFactorArgs),
+    /// Convert a saved radiosity solution (.glb) to glTF, PLY or the static browser viewer.
+    Export(export::ExportArgs),
+    /// Walk through a radiosity solution in the browser (a .glb, or a scene solved live).
+    View(view::ViewArgs),
     /// Describe a scene: shapes, triangles, materials, lights, camera, settings, warnings.
     Info(info::InfoArgs),
 }
@@ -74,6 +81,8 @@ pub fn run() -> i32 {
         Command::Radiosity(a) => radiosity::run(a),
         Command::ViewFactor(a) => view_factor::run(a),
         Command::Info(a) => info::run(a),
+        Command::Export(a) => export::run(a),
+        Command::View(a) => view::run(a),
     };
     match result {
         Ok(()) => 0,

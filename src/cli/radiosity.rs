@@ -8,9 +8,13 @@ use eclat::radiosity::display::{render_solution, SolutionView};
 use eclat::radiosity::export::{write_convergence_log, write_ply};
 use eclat::radiosity::form_factor::{FormFactorMethod, FormFactors};
 use eclat::radiosity::interpolate::vertex_radiance;
+use eclat::radiosity::lit_mesh::LitMesh;
 use eclat::radiosity::solve::{solve, SparseRows};
 use eclat::radiosity::{RadiosityMesh, RowSource, SolveOptions, Solver, Subdivision};
+use eclat::viewer::live::LiveState;
+use eclat::viewer::server::ViewerContent;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Solver choice on the command line.
@@ -173,6 +177,12 @@ pub struct RadiosityArgs {
     /// Exposure in stops for PNG output.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
+    /// Lit-mesh outputs: glTF, static viewer, live browser viewer.
+    #[command(flatten)]
+    pub lit: super::view::LitArgs,
+    /// Do not write the image (nor the log unless --log is given).
+    #[arg(long)]
+    pub no_image: bool,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -280,11 +290,33 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             max_iterations: a.max_iterations.unwrap_or(if solver.is_shooting() { 100 * n.max(1) } else { 10_000 }),
             overrelaxation: a.overrelax,
         };
+        // Live viewer: the mesh lit by its emitters, then updates while shooting.
+        let mut live: Option<(Arc<LiveState>, eclat::viewer::server::ViewerServer)> = None;
+        if a.lit.serve {
+            let e: Vec<eclat::spectrum::Rgb> = (0..n).map(|i| mesh.emission(i)).collect();
+            let v = vertex_radiance(&mesh, &e);
+            let lit = LitMesh::from_solution(&scene, &mesh, &e, &v).map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
+            let state = Arc::new(LiveState::new(solver.name(), n, &v, &lit.triangle_radiance()));
+            let server = super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state.clone()) })?;
+            live = Some((state, server));
+        }
+        let live_state = live.as_ref().map(|(s, _)| s.clone());
+        let mut last_publish = Instant::now();
         let t2 = Instant::now();
         let mut view_cache: Option<SolutionView> = None;
         let mut snapshot_err: Option<Failure> = None;
         let snapshot_every = a.snapshot_every.filter(|&k| k > 0);
         let mut observer = |it: usize, sol: &eclat::radiosity::Solution| {
+            if let Some(state) = &live_state {
+                if last_publish.elapsed().as_secs_f64() >= 0.1 {
+                    let v = vertex_radiance(&mesh, &sol.radiance);
+                    let t = LitMesh::expand_to_triangles(&mesh, &sol.radiance);
+                    let r = sol.log.last().map(|r| r.residual).unwrap_or(1.0);
+                    state.publish(it, r, t2.elapsed().as_secs_f64(), false, &v, &t);
+                    last_publish = Instant::now();
+                }
+            }
             let Some(k) = snapshot_every else { return };
             if !it.is_multiple_of(k) || snapshot_err.is_some() {
                 return;
@@ -325,8 +357,18 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         let b = sol.display_radiance(&mesh, false);
         let v = vertex_radiance(&mesh, &b);
         let view = SolutionView::new(&mesh, &b, &v);
-        let film = render_solution(&scene, &view, a.flat, a.spp);
-        write_outputs(&film, &output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        if let Some(state) = &live_state {
+            let t = LitMesh::expand_to_triangles(&mesh, &b);
+            state.publish(sol.log.len(), last, solve_time, true, &v, &t);
+        }
+        if !a.no_image {
+            let film = render_solution(&scene, &view, a.flat, a.spp);
+            write_outputs(&film, &output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
+        if a.lit.glb.is_some() || a.lit.html.is_some() {
+            let lit = LitMesh::from_solution(&scene, &mesh, &b, &v).map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            a.lit.write(&lit)?;
+        }
         if let Some(p) = &a.ply {
             write_ply(p, &mesh, &v, !a.ply_ascii).map_err(|e| Failure::runtime(e.to_string()))?;
         }
@@ -342,7 +384,9 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             "form_factor_seconds": ff_time,
             "solve_seconds": solve_time,
         });
-        write_convergence_log(&log_path, &sol.log, meta).map_err(|e| Failure::runtime(e.to_string()))?;
+        if !a.no_image || a.log.is_some() {
+            write_convergence_log(&log_path, &sol.log, meta).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
         eprintln!(
             "{name}: radiosity {n} elements: {:.2} s total ({:.2} s image) -> {}{}, log {}",
             t_start.elapsed().as_secs_f64(),
@@ -351,6 +395,10 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
             log_path.display()
         );
+        if let Some((_, server)) = live {
+            eprintln!("viewer: solve finished; still serving {}", server.url());
+            server.wait();
+        }
         Ok(())
     })
 }

@@ -11,9 +11,13 @@ use eclat::radiosity::hierarchical::{
     patch_diagonal, solve_hierarchical, HierarchicalOptions, HierarchicalSolution, RefinementRecord,
 };
 use eclat::radiosity::interpolate::vertex_radiance;
+use eclat::radiosity::lit_mesh::LitMesh;
 use eclat::radiosity::{RadiosityMesh, Subdivision};
 use eclat::scene::Scene;
+use eclat::viewer::live::LiveState;
+use eclat::viewer::server::ViewerContent;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Runs the hierarchical solver for `eclat radiosity` (arguments already
@@ -100,8 +104,20 @@ pub fn run(
         let t3 = Instant::now();
         let v = vertex_radiance(&mesh, &b);
         let view = SolutionView::new(&mesh, &b, &v);
-        let film = render_solution(scene, &view, a.flat, a.spp);
-        write_outputs(&film, output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        if !a.no_image {
+            let film = render_solution(scene, &view, a.flat, a.spp);
+            write_outputs(&film, output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
+        let lit = if a.lit.glb.is_some() || a.lit.html.is_some() || a.lit.serve {
+            let t = Instant::now();
+            let lit =
+                LitMesh::from_solution(scene, &mesh, &b, &v).map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            a.lit.write(&lit)?;
+            eprintln!("lit mesh: {} triangles, {:.2} s", lit.triangle_count(), t.elapsed().as_secs_f64());
+            Some(lit)
+        } else {
+            None
+        };
         if let Some(p) = &a.ply {
             write_ply(p, &mesh, &v, !a.ply_ascii).map_err(|e| Failure::runtime(e.to_string()))?;
         }
@@ -121,7 +137,9 @@ pub fn run(
             },
             "passes": sol.log,
         });
-        write_json(log_path, &doc).map_err(|e| Failure::runtime(e.to_string()))?;
+        if !a.no_image || a.log.is_some() {
+            write_json(log_path, &doc).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
         eprintln!(
             "{name}: hierarchical radiosity, {} leaves: {:.2} s total ({:.2} s image) -> {}{}, log {}",
             mesh.len(),
@@ -131,6 +149,22 @@ pub fn run(
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
             log_path.display()
         );
+        if let (true, Some(lit)) = (a.lit.serve, lit) {
+            // The hierarchy changes shape between passes, so the viewer gets the final solution.
+            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
+            let state = Arc::new(LiveState::new("hierarchical", mesh.len(), &lit.radiance, &lit.triangle_radiance()));
+            let last = sol.log.last();
+            state.publish(
+                sol.log.len(),
+                0.0,
+                last.map(|r| r.time).unwrap_or(solve_time),
+                true,
+                &lit.radiance,
+                &lit.triangle_radiance(),
+            );
+            let server = super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state) })?;
+            server.wait();
+        }
         Ok(())
     })
 }

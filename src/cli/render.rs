@@ -137,6 +137,9 @@ pub fn load_scene(name: Option<&str>) -> Result<(Scene, String), Failure> {
 /// Runs `eclat render`.
 pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let t_start = Instant::now();
+    if let Some(lit) = super::render_baked::baked(a.scene.as_deref()) {
+        return super::render_baked::run(&a, lit);
+    }
     let (mut scene, name) = load_scene(a.scene.as_deref())?;
     if let Some(spp) = a.spp {
         if spp == 0 {

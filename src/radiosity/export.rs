@@ -70,6 +70,11 @@ fn write_file(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<
     .map_err(|e| ExportError::from_image(path, e))
 }
 
+/// Writes `bytes` to `path` atomically (temporary file, then rename).
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+    write_file(path, |w| w.write_all(bytes))
+}
+
 /// 8-bit sRGB code of a linear value (clamped to `[0, 1]`, NaN → 0).
 #[inline]
 fn srgb_byte(linear: f32) -> u8 {

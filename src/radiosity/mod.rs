@@ -9,8 +9,10 @@
 pub mod display;
 pub mod export;
 pub mod form_factor;
+pub mod glb;
 pub mod hierarchical;
 pub mod interpolate;
+pub mod lit_mesh;
 pub mod mesh;
 pub mod solve;
 

@@ -376,6 +376,12 @@ impl Loader {
     }
 }
 
+/// Converts a glTF perspective camera at node transform `world` into an
+/// Eclat camera and the film resolution its aspect ratio implies.
+pub fn gltf_camera(world: Mat4, p: &gltf::camera::Perspective) -> (CameraDesc, (u32, u32)) {
+    camera(world, p)
+}
+
 /// Converts a glTF perspective camera at node transform `world`.
 fn camera(world: Mat4, p: &gltf::camera::Perspective) -> (CameraDesc, (u32, u32)) {
     let aspect = p.aspect_ratio().filter(|a| a.is_finite() && *a > 0.0);

@@ -32,7 +32,7 @@ pub mod ply;
 
 pub use builtin::{builtin, builtin_names};
 pub use error::SceneError;
-pub use gltf::load_gltf;
+pub use gltf::{gltf_camera, load_gltf};
 pub use model::*;
 pub use obj::load_obj;
 pub use pbrt::load_str;
