@@ -311,7 +311,7 @@
       const s = JSON.parse(m.data);
       eclat.live = s;
       $('live').textContent =
-        `${s.done ? 'solved' : 'solving'} (${s.solver}, ${s.elements} elements)\n` +
+        `${s.phase} (${s.solver}, ${s.elements} elements)\n` +
         `iteration  ${s.iteration}\nunshot     ${s.unshot.toExponential(3)}\nelapsed    ${s.elapsed.toFixed(2)} s`;
       wanted = Math.max(wanted, s.generation);
       if (!fetching) fetchColors();

@@ -250,6 +250,18 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         let mesh_time = t0.elapsed().as_secs_f64();
         eprintln!("{name}: {} patches, {n} elements ({:.2} s)", mesh.patches.len(), mesh_time);
 
+        // Live viewer, up while form factors are computed: the mesh lit by its
+        // emitters, then updates while the solver runs.
+        let mut live: Option<(Arc<LiveState>, eclat::viewer::server::ViewerServer, LitMesh)> = None;
+        if a.lit.serve {
+            let e: Vec<eclat::spectrum::Rgb> = (0..n).map(|i| mesh.emission(i)).collect();
+            let v = vertex_radiance(&mesh, &e);
+            let lit = LitMesh::from_solution(&scene, &mesh, &e, &v).map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
+            let state = Arc::new(LiveState::new(solver.name(), n, &v, &lit.triangle_radiance()));
+            let server = super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state.clone()) })?;
+            live = Some((state, server, lit));
+        }
         let t1 = Instant::now();
         let ff = FormFactors::new(&mesh, method, a.mesh.seed);
         let dense_bytes = (n as f64) * (n as f64) * 8.0;
@@ -290,28 +302,17 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             max_iterations: a.max_iterations.unwrap_or(if solver.is_shooting() { 100 * n.max(1) } else { 10_000 }),
             overrelaxation: a.overrelax,
         };
-        // Live viewer: the mesh lit by its emitters, then updates while shooting.
-        let mut live: Option<(Arc<LiveState>, eclat::viewer::server::ViewerServer)> = None;
-        if a.lit.serve {
-            let e: Vec<eclat::spectrum::Rgb> = (0..n).map(|i| mesh.emission(i)).collect();
-            let v = vertex_radiance(&mesh, &e);
-            let lit = LitMesh::from_solution(&scene, &mesh, &e, &v).map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
-            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
-            let state = Arc::new(LiveState::new(solver.name(), n, &v, &lit.triangle_radiance()));
-            let server = super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state.clone()) })?;
-            live = Some((state, server));
-        }
-        let live_state = live.as_ref().map(|(s, _)| s.clone());
+        let live_state = live.as_ref().map(|(s, _, lit)| (s.clone(), lit));
         let mut last_publish = Instant::now();
         let t2 = Instant::now();
         let mut view_cache: Option<SolutionView> = None;
         let mut snapshot_err: Option<Failure> = None;
         let snapshot_every = a.snapshot_every.filter(|&k| k > 0);
         let mut observer = |it: usize, sol: &eclat::radiosity::Solution| {
-            if let Some(state) = &live_state {
+            if let Some((state, lit)) = &live_state {
                 if last_publish.elapsed().as_secs_f64() >= 0.1 {
                     let v = vertex_radiance(&mesh, &sol.radiance);
-                    let t = LitMesh::expand_to_triangles(&mesh, &sol.radiance);
+                    let t = lit.per_triangle(&sol.radiance);
                     let r = sol.log.last().map(|r| r.residual).unwrap_or(1.0);
                     state.publish(it, r, t2.elapsed().as_secs_f64(), false, &v, &t);
                     last_publish = Instant::now();
@@ -357,8 +358,8 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         let b = sol.display_radiance(&mesh, false);
         let v = vertex_radiance(&mesh, &b);
         let view = SolutionView::new(&mesh, &b, &v);
-        if let Some(state) = &live_state {
-            let t = LitMesh::expand_to_triangles(&mesh, &b);
+        if let Some((state, lit)) = &live_state {
+            let t = lit.per_triangle(&b);
             state.publish(sol.log.len(), last, solve_time, true, &v, &t);
         }
         if !a.no_image {
@@ -395,7 +396,7 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
             log_path.display()
         );
-        if let Some((_, server)) = live {
+        if let Some((_, server, _)) = live {
             eprintln!("viewer: solve finished; still serving {}", server.url());
             server.wait();
         }

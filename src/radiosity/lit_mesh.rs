@@ -11,7 +11,7 @@ use super::mesh::{Element, Patch, PatchGrid, RadiosityMesh};
 use crate::math::Vec3;
 use crate::scene::{CameraDesc, Scene};
 use crate::spectrum::Rgb;
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 
 /// A contiguous run of the lit mesh that belongs to one scene shape.
@@ -42,6 +42,8 @@ pub struct LitMesh {
     pub parts: Vec<LitPart>,
     /// The scene camera and its image aspect ratio (width / height).
     pub camera: Option<(CameraDesc, f32)>,
+    /// Solution element of each triangle, in part order (empty for a mesh read from a file).
+    pub triangle_element: Vec<u32>,
 }
 
 impl LitMesh {
@@ -76,6 +78,7 @@ impl LitMesh {
             radiance: vertex.iter().copied().map(clean).collect(),
             parts: Vec::new(),
             camera: Some((scene.camera, scene.film.xresolution.max(1) as f32 / scene.film.yresolution.max(1) as f32)),
+            triangle_element: Vec::new(),
         };
         let mut k = 0;
         while k < mesh.patches.len() {
@@ -97,19 +100,39 @@ impl LitMesh {
             for p in group {
                 let (a, b) = (p.vertices.start.min(nv as u32) as usize, p.vertices.end.min(nv as u32) as usize);
                 out.normals[a..b.max(a)].fill(p.normal);
+                // Adaptive meshes have T-junctions: vertices of finer neighbours
+                // on an element's edges (at dyadic points: quadtree children
+                // split edges at `0.5 * (a + b)`). They become polygon corners,
+                // so the triangles share edges and leave no cracks.
+                let by_position: HashMap<[u32; 3], u32> = if p.grid == PatchGrid::Adaptive {
+                    (a..b).map(|v| (bits(mesh.vertices[v]), v as u32)).collect()
+                } else {
+                    HashMap::new()
+                };
+                let mut polygon = Vec::new();
                 for ei in p.elements.clone() {
                     let e = mesh.elements.get(ei as usize).ok_or_else(|| format!("patch refers to element {ei}"))?;
                     let ids = &e.vertex_ids[..e.n_corners as usize];
                     if ids.iter().any(|v| !vertices.contains(v)) {
                         return Err(format!("element {ei} uses a vertex outside its shape's vertices"));
                     }
+                    polygon.clear();
+                    for c in 0..ids.len() {
+                        polygon.push(ids[c]);
+                        if !by_position.is_empty() {
+                            hanging(&mesh.vertices, &by_position, ids[c], ids[(c + 1) % ids.len()], 0, &mut polygon);
+                        }
+                    }
                     let b = clean(element[ei as usize]);
-                    for t in split(e, ids) {
+                    let triangles =
+                        if polygon.len() == ids.len() { split(e, ids) } else { clip_ears(&polygon, &mesh.vertices) };
+                    for t in triangles {
                         part.triangles.push(t);
                         part.triangle_radiance.push(b);
+                        out.triangle_element.push(ei);
                     }
-                    for c in 0..ids.len() {
-                        let (u, v) = (ids[c], ids[(c + 1) % ids.len()]);
+                    for c in 0..polygon.len() {
+                        let (u, v) = (polygon[c], polygon[(c + 1) % polygon.len()]);
                         if seen.insert((u.min(v), u.max(v))) {
                             part.edges.push([u.min(v), u.max(v)]);
                         }
@@ -121,21 +144,12 @@ impl LitMesh {
         Ok(out)
     }
 
-    /// Per-triangle values of a per-element field of `mesh`, in the
-    /// triangle order of [`LitMesh::from_solution`] (each quad element gives
-    /// two triangles). Panics if `element` is shorter than the mesh.
-    pub fn expand_to_triangles(mesh: &RadiosityMesh, element: &[Rgb]) -> Vec<Rgb> {
-        let mut out = Vec::with_capacity(mesh.elements.len() * 2);
-        for p in &mesh.patches {
-            for ei in p.elements.clone() {
-                let b = clean(element[ei as usize]);
-                out.push(b);
-                if mesh.elements[ei as usize].n_corners == 4 {
-                    out.push(b);
-                }
-            }
-        }
-        out
+    /// Per-triangle values of a per-element field of the solution this
+    /// mesh was built from ([`LitMesh::triangle_element`]), e.g. the
+    /// solver's radiance after more iterations. Panics if `element` is
+    /// shorter than that solution.
+    pub fn per_triangle(&self, element: &[Rgb]) -> Vec<Rgb> {
+        self.triangle_element.iter().map(|&e| clean(element[e as usize])).collect()
     }
 
     /// Number of triangles.
@@ -225,6 +239,51 @@ impl LitMesh {
     }
 }
 
+/// Bit pattern of a position (exact matching of computed midpoints).
+fn bits(p: Vec3) -> [u32; 3] {
+    [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+}
+
+/// Appends, in order from `u` to `v`, the vertices of `by_position` that lie
+/// at dyadic points of the edge `u`–`v` (found by recursive midpoints).
+fn hanging(pos: &[Vec3], by_position: &HashMap<[u32; 3], u32>, u: u32, v: u32, depth: u32, out: &mut Vec<u32>) {
+    if depth > 24 {
+        return;
+    }
+    let m = 0.5 * (pos[u as usize] + pos[v as usize]);
+    if let Some(&w) = by_position.get(&bits(m)) {
+        if w != u && w != v {
+            hanging(pos, by_position, u, w, depth + 1, out);
+            out.push(w);
+            hanging(pos, by_position, w, v, depth + 1, out);
+        }
+    }
+}
+
+/// Triangulates a convex polygon whose sides may carry extra collinear
+/// vertices, using every vertex and no new ones: clips, one at a time, a
+/// vertex that makes a proper (non-degenerate) triangle with its neighbours.
+/// Keeps the winding.
+fn clip_ears(polygon: &[u32], pos: &[Vec3]) -> Vec<[u32; 3]> {
+    let mut ring = polygon.to_vec();
+    let mut out = Vec::with_capacity(ring.len().saturating_sub(2));
+    'clip: while ring.len() >= 3 {
+        let n = ring.len();
+        for i in 0..n {
+            let (a, b, c) = (ring[(i + n - 1) % n], ring[i], ring[(i + 1) % n]);
+            let (pa, pb, pc) = (pos[a as usize], pos[b as usize], pos[c as usize]);
+            let (e1, e2) = (pb - pa, pc - pb);
+            if e1.cross(e2).length() > 1e-6 * e1.length() * e2.length() {
+                out.push([a, b, c]);
+                ring.remove(i);
+                continue 'clip;
+            }
+        }
+        break; // only collinear vertices left
+    }
+    out
+}
+
 /// The triangles of element `e` (vertex ids `ids`). A quad is split along
 /// the diagonal through its lexicographically smallest corner, so the two
 /// faces of a two-sided panel (the same corners in reverse order) split
@@ -266,6 +325,7 @@ mod tests {
     use super::*;
     use crate::radiosity::interpolate::vertex_radiance;
     use crate::radiosity::Subdivision;
+    use std::collections::HashMap;
 
     #[test]
     fn cornell_parts_cover_the_mesh() {
@@ -282,10 +342,65 @@ mod tests {
         }
         let quads = mesh.elements.iter().filter(|e| e.n_corners == 4).count();
         assert_eq!(lit.triangle_count(), mesh.len() + quads);
-        assert_eq!(LitMesh::expand_to_triangles(&mesh, &b), lit.triangle_radiance());
+        assert_eq!(lit.per_triangle(&b), lit.triangle_radiance());
         let (rm, eb) = lit.to_radiosity_mesh();
         assert_eq!(rm.len(), lit.triangle_count());
         assert_eq!(eb.len(), rm.len());
         assert!(LitMesh::from_solution(&scene, &mesh, &b[1..], &v).is_err());
+    }
+
+    #[test]
+    fn t_junctions_become_shared_edges() {
+        // A coarse unit quad with two half-height quads on its right: the
+        // vertex (1, 0.5) hangs on the coarse quad's right edge.
+        let v = |x: f32, y: f32| Vec3::new(x, y, 0.0);
+        let vertices = vec![v(0., 0.), v(1., 0.), v(1., 1.), v(0., 1.), v(2., 0.), v(2., 0.5), v(1., 0.5), v(2., 1.)];
+        let quad = |ids: [u32; 4]| {
+            let corners = ids.map(|i| vertices[i as usize]);
+            let (area, center) = crate::radiosity::mesh::polygon_area_centroid(&corners);
+            Element { patch: 0, corners, vertex_ids: ids, n_corners: 4, center, normal: Vec3::Z, area }
+        };
+        let elements = vec![quad([0, 1, 2, 3]), quad([1, 4, 5, 6]), quad([6, 5, 7, 2])];
+        let patch = Patch {
+            shape: 0,
+            corners: [v(0., 0.), v(2., 0.), v(2., 1.), v(0., 1.)],
+            n_corners: 4,
+            normal: Vec3::Z,
+            area: 2.0,
+            reflectance: Rgb::splat(0.5),
+            emission: Rgb::ZERO,
+            elements: 0..3,
+            vertices: 0..8,
+            grid: PatchGrid::Adaptive,
+        };
+        let mesh = RadiosityMesh { patches: vec![patch], elements, vertices, warnings: Vec::new() };
+        let scene = crate::scene::builtin("cornell-box").unwrap().unwrap();
+        let b = vec![Rgb::ONE; 3];
+        let lit = LitMesh::from_solution(&scene, &mesh, &b, &[Rgb::ONE; 8]).unwrap();
+        let tris = &lit.parts[0].triangles;
+        assert_eq!(tris.len(), 3 + 2 + 2, "{tris:?}");
+        assert!(tris.iter().take(3).any(|t| t.contains(&6)), "{tris:?}");
+        assert_eq!(lit.triangle_element, vec![0, 0, 0, 1, 1, 2, 2]);
+        let area: f32 = tris
+            .iter()
+            .map(|t| {
+                let p = t.map(|i| lit.positions[i as usize]);
+                let c = (p[1] - p[0]).cross(p[2] - p[0]);
+                assert!(c.z > 0.0, "winding kept");
+                0.5 * c.length()
+            })
+            .sum();
+        assert!((area - 2.0).abs() < 1e-6);
+        // Watertight: every edge is used once in each direction (interior) or once (boundary).
+        let mut uses: HashMap<(u32, u32), i32> = HashMap::new();
+        for t in tris {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *uses.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+            }
+        }
+        let boundary = uses.values().filter(|&&u| u != 0).count();
+        assert_eq!(boundary, 7, "{uses:?}");
+        assert!(lit.parts[0].edges.contains(&[2, 6]) && lit.parts[0].edges.contains(&[1, 6]));
     }
 }

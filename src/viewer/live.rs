@@ -18,6 +18,8 @@ pub struct LiveStatus {
     pub elapsed: f64,
     /// True once the solve has finished.
     pub done: bool,
+    /// What is happening: "computing form factors", "solving" or "solved".
+    pub phase: String,
     /// Solver name.
     pub solver: String,
     /// Number of elements.
@@ -42,7 +44,12 @@ pub struct LiveState {
 impl LiveState {
     /// A state for `solver` on `elements` elements, with initial colours.
     pub fn new(solver: &str, elements: usize, vertex: &[Rgb], triangle: &[Rgb]) -> LiveState {
-        let status = LiveStatus { solver: solver.to_string(), elements, ..Default::default() };
+        let status = LiveStatus {
+            solver: solver.to_string(),
+            elements,
+            phase: "computing form factors".into(),
+            ..Default::default()
+        };
         LiveState {
             latest: Mutex::new(Latest { status, colors: Arc::new(encode(vertex, triangle)) }),
             changed: Condvar::new(),
@@ -59,6 +66,7 @@ impl LiveState {
         s.unshot = unshot;
         s.elapsed = elapsed;
         s.done = done;
+        s.phase = if done { "solved" } else { "solving" }.into();
         l.colors = colors;
         self.changed.notify_all();
     }
