@@ -207,3 +207,35 @@ fn server_serves_its_files_only_and_streams_updates() {
     assert_eq!(status_of(server2.addr, "GET /events HTTP/1.1"), 404);
     assert_eq!(status_of(server2.addr, "GET /index.html HTTP/1.1"), 200);
 }
+
+#[test]
+fn view_solves_a_scene_and_serves_it_live() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_eclat"))
+        .args(["view", "cornell-box", "--elements", "100", "--port", "0"])
+        .current_dir(dir.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut url = None;
+    let mut line = String::new();
+    while err.read_line(&mut line).unwrap_or(0) > 0 {
+        if let Some(rest) = line.split("serving http://").nth(1) {
+            url = rest.split('/').next().map(str::to_string);
+        }
+        if line.contains("solve finished") {
+            break;
+        }
+        line.clear();
+    }
+    let addr: std::net::SocketAddr = url.expect("a served URL").parse().unwrap();
+    assert!(addr.ip().is_loopback());
+    let status = |path: &str| status_of(addr, &format!("GET {path} HTTP/1.1"));
+    assert_eq!(status("/status.json"), 200);
+    assert_eq!(status("/solution.glb"), 200);
+    let _ = child.kill();
+    let _ = child.wait();
+    // Nothing but the viewer: no image or log files.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}

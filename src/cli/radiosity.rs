@@ -392,9 +392,9 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
             "{name}: radiosity {n} elements: {:.2} s total ({:.2} s image) -> {}{}, log {}",
             t_start.elapsed().as_secs_f64(),
             t3.elapsed().as_secs_f64(),
-            output.display(),
+            if a.no_image { "no image".to_string() } else { output.display().to_string() },
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
-            log_path.display()
+            if a.no_image && a.log.is_none() { "none".to_string() } else { log_path.display().to_string() }
         );
         if let Some((_, server, _)) = live {
             eprintln!("viewer: solve finished; still serving {}", server.url());

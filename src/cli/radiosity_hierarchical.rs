@@ -145,9 +145,9 @@ pub fn run(
             mesh.len(),
             t_start.elapsed().as_secs_f64(),
             t3.elapsed().as_secs_f64(),
-            output.display(),
+            if a.no_image { "no image".to_string() } else { output.display().to_string() },
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
-            log_path.display()
+            if a.no_image && a.log.is_none() { "none".to_string() } else { log_path.display().to_string() }
         );
         if let (true, Some(lit)) = (a.lit.serve, lit) {
             // The hierarchy changes shape between passes, so the viewer gets the final solution.
