@@ -85,7 +85,7 @@ fn glb_round_trip_keeps_vertex_colours_parts_and_camera() {
 fn solve_export_render_reproduces_the_image() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let res = ["--resolution", "64x64", "--spp", "2"];
+    let res = ["--resolution", "128x128", "--spp", "8"];
     let mut args = vec!["radiosity", "--elements", "300", "--glb", "s.glb", "--html", "html", "-o", "a.exr", "-q"];
     args.extend(res);
     let (code, err) = eclat(&args, d);
@@ -98,19 +98,20 @@ fn solve_export_render_reproduces_the_image() {
     let a = eclat::image::read_exr_rgb(&d.join("a.exr")).unwrap();
     let b = eclat::image::read_exr_rgb(&d.join("b.exr")).unwrap();
     // Quads are interpolated bilinearly in the radiosity image and as two
-    // triangles in the glTF, and pixels on the light's outline differ: close,
-    // not identical (the vertex values themselves round-trip exactly above).
+    // triangles in the glTF, and rays grazing the light's outline can fall
+    // either way: close, not identical (the vertex values themselves
+    // round-trip exactly, above).
     let (ma, mb) = (a.mean(), b.mean());
     for (x, y) in mb.into_iter().zip(ma) {
-        assert!((x / y - 1.0).abs() < 0.015, "means {mb:?} vs {ma:?}");
+        assert!((x / y - 1.0).abs() < 0.005, "means {mb:?} vs {ma:?}");
     }
     let close = a
         .data
         .iter()
         .zip(&b.data)
-        .filter(|(p, q)| p.to_array().iter().zip(q.to_array()).all(|(x, y)| (x - y).abs() <= 0.05 * x.abs() + 0.01))
+        .filter(|(p, q)| p.to_array().iter().zip(q.to_array()).all(|(x, y)| (x - y).abs() <= 0.05 * x.abs() + 0.005))
         .count();
-    assert!(close as f64 >= 0.95 * a.data.len() as f64, "{close} of {} pixels within 5 %", a.data.len());
+    assert!(close as f64 >= 0.97 * a.data.len() as f64, "{close} of {} pixels within 5 %", a.data.len());
     for f in ["index.html", "viewer.js", "three.min.js", "three.LICENSE", "config.js", "solution.js", "solution.glb"] {
         assert!(d.join("html").join(f).is_file(), "{f}");
     }

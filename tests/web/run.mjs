@@ -34,19 +34,19 @@ const t0 = Date.now();
 
 // ---- Export, validation, reload -------------------------------------------
 eclat(['radiosity', '--elements', '1000', '--glb', 'cb.glb', '--html', 'html', '-o', 'cb.exr',
-  '--resolution', '128x128', '--spp', '2', '-q']);
+  '--resolution', '128x128', '--spp', '8', '-q']);
 const report = await validator.validateBytes(new Uint8Array(readFileSync(path.join(out, 'cb.glb'))));
 const iss = report.issues;
 figures.validator = `${iss.numErrors} errors, ${iss.numWarnings} warnings, ${iss.numInfos} infos, ${iss.numHints} hints`;
 check('gltf-validator: no errors or warnings', iss.numErrors === 0 && iss.numWarnings === 0, figures.validator);
 for (const m of iss.messages.filter((m) => m.severity <= 1)) console.log(`       ${m.code} ${m.pointer}: ${m.message}`);
 
-eclat(['render', 'cb.glb', '-o', 're.exr', '--resolution', '128x128', '--spp', '2', '-q']);
+eclat(['render', 'cb.glb', '-o', 're.exr', '--resolution', '128x128', '--spp', '8', '-q']);
 const cmp = JSON.parse(eclat(['compare', 're.exr', 'cb.exr', '--json']));
 const means = ['r', 'g', 'b'].map((c, k) => cmp.mean ? Math.abs(cmp.mean[k] / cmp.reference_mean[k] - 1) : NaN);
 // Quads are bilinear in the radiosity image and two triangles in the glTF:
 // close, not identical (tests/viewer.rs checks the vertex values exactly).
-check('eclat render cb.glb reproduces the radiosity image (means within 1.5 %)', means.every((m) => m < 0.015),
+check('eclat render cb.glb reproduces the radiosity image (means within 0.5 %)', means.every((m) => m < 0.005),
   JSON.stringify(cmp));
 
 // ---- Browser ------------------------------------------------------------
