@@ -195,7 +195,7 @@ fn server_serves_its_files_only_and_streams_updates() {
         }
     };
     assert_eq!(next_data()["generation"], 0);
-    live.publish(7, 0.25, 1.5, false, &lit.radiance, &lit.triangle_radiance());
+    live.publish(7, Some(0.25), 1.5, false, &lit.radiance, &lit.triangle_radiance());
     let m = next_data();
     assert_eq!(
         (m["generation"].as_u64(), m["iteration"].as_u64(), m["done"].as_bool()),

@@ -284,22 +284,31 @@
 
   // ---- Live refinement ---------------------------------------------------
   function startLive() {
-    let shown = -1, fetching = false, wanted = -1;
-    async function fetchColors() {
+    let shown = -1, fetching = false, wanted = -1, wantedMesh = eclat.mesh || 0;
+    async function fetchUpdates() {
       fetching = true;
       try {
-        while (wanted > shown) {
+        while (wantedMesh > eclat.mesh || wanted > shown) {
+          if (wantedMesh > eclat.mesh) {
+            const buffer = await loadSolution();
+            clearParts();
+            build(parseGlb(buffer));
+            applyDisplay();
+            eclat.meshesLoaded = (eclat.meshesLoaded || 0) + 1;
+            continue;
+          }
           const gen = wanted;
           const r = await fetch('colors.bin?gen=' + gen, { cache: 'no-store' });
           if (!r.ok) throw new Error('colors.bin: HTTP ' + r.status);
           const data = new Float32Array(await r.arrayBuffer());
-          if (data.length !== colors.length + triangleColors.length) throw new Error('colors.bin: unexpected length');
-          colors.set(data.subarray(0, colors.length));
-          triangleColors.set(data.subarray(colors.length));
-          for (const part of parts) {
-            part.smooth.geometry.getAttribute('radiance').needsUpdate = true;
-            fillFlat(part);
-          }
+          if (data.length === colors.length + triangleColors.length) {
+            colors.set(data.subarray(0, colors.length));
+            triangleColors.set(data.subarray(colors.length));
+            for (const part of parts) {
+              part.smooth.geometry.getAttribute('radiance').needsUpdate = true;
+              fillFlat(part);
+            }
+          } // else: colours of a newer mesh, which the next round loads
           shown = gen;
           eclat.shownGeneration = gen;
         }
@@ -310,11 +319,13 @@
     events.onmessage = (m) => {
       const s = JSON.parse(m.data);
       eclat.live = s;
+      const unshot = s.unshot === null ? 'n/a' : s.unshot.toExponential(3);
       $('live').textContent =
         `${s.phase} (${s.solver}, ${s.elements} elements)\n` +
-        `iteration  ${s.iteration}\nunshot     ${s.unshot.toExponential(3)}\nelapsed    ${s.elapsed.toFixed(2)} s`;
+        `iteration  ${s.iteration}\nunshot     ${unshot}\nelapsed    ${s.elapsed.toFixed(2)} s`;
       wanted = Math.max(wanted, s.generation);
-      if (!fetching) fetchColors();
+      wantedMesh = Math.max(wantedMesh, s.mesh);
+      if (!fetching) fetchUpdates();
     };
     events.onerror = () => { if (eclat.live && eclat.live.done) events.close(); };
   }
@@ -346,7 +357,21 @@
     }
     const r = await fetch('solution.glb', { cache: 'no-store' });
     if (!r.ok) throw new Error('solution.glb: HTTP ' + r.status);
+    eclat.mesh = +(r.headers.get('X-Eclat-Mesh') || 0);
     return r.arrayBuffer();
+  }
+
+  // A new mesh (hierarchical refinement): drop the old parts, load the new one.
+  function clearParts() {
+    for (const part of parts) {
+      for (const o of [part.smooth, part.flat, part.lines]) {
+        if (!o) continue;
+        scene.remove(o);
+        o.geometry.dispose();
+      }
+    }
+    parts = [];
+    bounds.makeEmpty();
   }
 
   loadSolution().then((buffer) => {

@@ -314,7 +314,7 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
                     let v = vertex_radiance(&mesh, &sol.radiance);
                     let t = lit.per_triangle(&sol.radiance);
                     let r = sol.log.last().map(|r| r.residual).unwrap_or(1.0);
-                    state.publish(it, r, t2.elapsed().as_secs_f64(), false, &v, &t);
+                    state.publish(it, Some(r), t2.elapsed().as_secs_f64(), false, &v, &t);
                     last_publish = Instant::now();
                 }
             }
@@ -360,7 +360,7 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         let view = SolutionView::new(&mesh, &b, &v);
         if let Some((state, lit)) = &live_state {
             let t = lit.per_triangle(&b);
-            state.publish(sol.log.len(), last, solve_time, true, &v, &t);
+            state.publish(sol.log.len(), Some(last), solve_time, true, &v, &t);
         }
         if !a.no_image {
             let film = render_solution(&scene, &view, a.flat, a.spp);

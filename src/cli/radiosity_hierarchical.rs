@@ -66,6 +66,22 @@ pub fn run(
             opts.bf_epsilon,
             opts.min_area
         );
+        // Live viewer: the patches lit by their emitters, then every
+        // refinement pass's mesh (the hierarchy changes shape between passes).
+        let mut live = None;
+        if a.lit.serve {
+            let e: Vec<eclat::spectrum::Rgb> = (0..patches.len()).map(|i| patches.emission(i)).collect();
+            let v = vertex_radiance(&patches, &e);
+            let lit = LitMesh::from_solution(scene, &patches, &e, &v)
+                .map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
+            let state =
+                Arc::new(LiveState::new("hierarchical", patches.len(), &lit.radiance, &lit.triangle_radiance()));
+            let server =
+                super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state.clone()) })?;
+            live = Some((state, server));
+        }
+        let live_state = live.as_ref().map(|(s, _)| s.clone());
         let snapshot_every = a.snapshot_every.filter(|&k| k > 0);
         let mut snapshot_err: Option<Failure> = None;
         let mut observer = |rec: &RefinementRecord, sol: &HierarchicalSolution| {
@@ -73,6 +89,24 @@ pub fn run(
                 "  pass {:>2}: {:>9} leaves {:>10} links, {:>3} gather iterations, {:.2} s",
                 rec.pass, rec.leaves, rec.links, rec.iterations, rec.time
             );
+            if let Some(state) = &live_state {
+                let (mesh, b) = sol.leaf_mesh();
+                let v = vertex_radiance(&mesh, &b);
+                match LitMesh::from_solution(scene, &mesh, &b, &v)
+                    .and_then(|lit| Ok((eclat::radiosity::glb::glb_bytes(&lit)?, lit)))
+                {
+                    Ok((glb, lit)) => state.publish_mesh(
+                        glb,
+                        mesh.len(),
+                        rec.pass,
+                        rec.time,
+                        false,
+                        &lit.radiance,
+                        &lit.triangle_radiance(),
+                    ),
+                    Err(m) => eprintln!("warning: live viewer: pass {}: {m}", rec.pass),
+                }
+            }
             let Some(k) = snapshot_every else { return };
             if !rec.pass.is_multiple_of(k) || snapshot_err.is_some() {
                 return;
@@ -149,20 +183,11 @@ pub fn run(
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
             if a.no_image && a.log.is_none() { "none".to_string() } else { log_path.display().to_string() }
         );
-        if let (true, Some(lit)) = (a.lit.serve, lit) {
-            // The hierarchy changes shape between passes, so the viewer gets the final solution.
+        if let (Some((state, server)), Some(lit)) = (live, lit) {
             let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
-            let state = Arc::new(LiveState::new("hierarchical", mesh.len(), &lit.radiance, &lit.triangle_radiance()));
-            let last = sol.log.last();
-            state.publish(
-                sol.log.len(),
-                0.0,
-                last.map(|r| r.time).unwrap_or(solve_time),
-                true,
-                &lit.radiance,
-                &lit.triangle_radiance(),
-            );
-            let server = super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state) })?;
+            let (v, t) = (lit.radiance.clone(), lit.triangle_radiance());
+            state.publish_mesh(glb, mesh.len(), sol.log.len(), solve_time, true, &v, &t);
+            eprintln!("viewer: solve finished; still serving {}", server.url());
             server.wait();
         }
         Ok(())

@@ -7,7 +7,7 @@
 //! | `/viewer.js`, `/three.min.js`, `/three.LICENSE` | its scripts (compiled in) |
 //! | `/config.js` | `window.ECLAT_CONFIG` (live or not) |
 //! | `/solution.js` | empty (the page then fetches `solution.glb`) |
-//! | `/solution.glb` | the lit mesh |
+//! | `/solution.glb` | the lit mesh (live: the latest, with its generation in `X-Eclat-Mesh`) |
 //! | `/events` | live only: Server-Sent Events, one JSON [`LiveStatus`] per update |
 //! | `/status.json` | live only: the current [`LiveStatus`] |
 //! | `/colors.bin` | live only: current colours (see [`LiveState`]) |
@@ -116,11 +116,18 @@ fn header(name: &str, value: &str) -> tiny_http::Header {
 }
 
 fn respond(request: tiny_http::Request, status: u16, mime: &str, body: Vec<u8>) {
-    let response = tiny_http::Response::from_data(body)
+    respond_with(request, status, mime, body, None)
+}
+
+fn respond_with(request: tiny_http::Request, status: u16, mime: &str, body: Vec<u8>, mesh: Option<u64>) {
+    let mut response = tiny_http::Response::from_data(body)
         .with_status_code(status)
         .with_header(header("Content-Type", mime))
         .with_header(header("Cache-Control", "no-store"))
         .with_header(header("X-Content-Type-Options", "nosniff"));
+    if let Some(m) = mesh {
+        response = response.with_header(header("X-Eclat-Mesh", &m.to_string()));
+    }
     // A client that went away is not an error of the server.
     let _ = request.respond(response);
 }
@@ -142,7 +149,10 @@ fn handle(request: tiny_http::Request, content: &ViewerContent) {
             respond(request, 200, "text/javascript; charset=utf-8", super::config_js(live.is_some()).into_bytes())
         }
         Route::SolutionJs => respond(request, 200, "text/javascript; charset=utf-8", b"// solution.glb\n".to_vec()),
-        Route::Glb => respond(request, 200, "model/gltf-binary", content.glb.to_vec()),
+        Route::Glb => match live.and_then(|l| l.glb()) {
+            Some((m, glb)) => respond_with(request, 200, "model/gltf-binary", glb.to_vec(), Some(m)),
+            None => respond_with(request, 200, "model/gltf-binary", content.glb.to_vec(), Some(0)),
+        },
         Route::Status => match live {
             Some(l) => respond(request, 200, "application/json", status_json(&l.status()).into_bytes()),
             None => not_found(request),

@@ -211,6 +211,27 @@ function canConnect(host, port) {
   }
 }
 
+// Hierarchical radiosity: the page follows the refinement passes (new meshes).
+{
+  const { proc, url } = await startServer(['radiosity', '--method', 'hierarchical', '--bf-epsilon', '0.1', '--serve',
+    '--port', '0', '--no-image', '-q']);
+  try {
+    const { page, errors } = await openPage(url);
+    await page.waitForFunction(() => window.eclat.live && window.eclat.live.done && window.eclat.mesh === window.eclat.live.mesh,
+      null, { timeout: 120000 });
+    await sleep(500);
+    const r = await page.evaluate(() => ({ mesh: window.eclat.mesh, triangles: window.eclat.triangles, live: window.eclat.live }));
+    const shot = await page.screenshot();
+    writeFileSync(path.join(out, 'hierarchical.png'), shot);
+    const s = await stats(page, shot);
+    check('hierarchical live: the page shows the final refined mesh', r.mesh > 0 && r.triangles > 1000 && s.std > 15 && errors.length === 0,
+      `mesh generation ${r.mesh}, ${r.triangles} triangles, ${r.live.elements} elements, ${r.live.iteration} passes ${errors.join(' | ')}`);
+    await page.close();
+  } finally {
+    proc.kill('SIGTERM');
+  }
+}
+
 await browser.close();
 console.log(`figures: validator ${figures.validator}; frame ${figures.frameTimeSmall}; total ${((Date.now() - t0) / 1000).toFixed(1)} s`);
 console.log(`${passed} passed, ${failed} failed`);
