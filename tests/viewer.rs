@@ -86,7 +86,20 @@ fn solve_export_render_reproduces_the_image() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let res = ["--resolution", "128x128", "--spp", "8"];
-    let mut args = vec!["radiosity", "--elements", "300", "--glb", "s.glb", "--html", "html", "-o", "a.exr", "-q"];
+    let mut args = vec![
+        "radiosity",
+        "--elements",
+        "300",
+        "--glb",
+        "s.glb",
+        "--ply",
+        "s.ply",
+        "--html",
+        "html",
+        "-o",
+        "a.exr",
+        "-q",
+    ];
     args.extend(res);
     let (code, err) = eclat(&args, d);
     assert_eq!(code, 0, "{err}");
@@ -123,6 +136,17 @@ fn solve_export_render_reproduces_the_image() {
     let s = read_lit_gltf(&d.join("s.glb")).unwrap().unwrap();
     assert_eq!(t.radiance, s.radiance);
     assert!(std::fs::read(d.join("t.ply")).unwrap().starts_with(b"ply\n"));
+    // The PLY written by the solver converts too, with the same vertex radiance.
+    let (code, err) = eclat(&["export", "s.ply", "--glb", "p.glb"], d);
+    assert_eq!(code, 0, "{err}");
+    let p = read_lit_gltf(&d.join("p.glb")).unwrap().unwrap();
+    assert_eq!(p.radiance, s.radiance);
+    assert_eq!(p.positions, s.positions);
+    assert_eq!(p.triangle_count(), s.triangle_count());
+    std::fs::write(d.join("plain.ply"), "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").unwrap();
+    let (code, err) = eclat(&["export", "plain.ply", "--glb", "q.glb"], d);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("plain.ply") && err.contains("radiance"), "{err}");
 }
 
 #[test]

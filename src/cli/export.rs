@@ -1,17 +1,19 @@
 //! `eclat export SOLUTION`: convert a saved radiosity solution (a `.glb`
-//! written by `eclat radiosity --glb`) to glTF, PLY or the static viewer.
+//! written by `eclat radiosity --glb`, or a `.ply` written by `--ply`) to
+//! glTF, PLY or the static viewer.
 
 use super::view::LitArgs;
 use super::Failure;
 use clap::Args;
 use eclat::radiosity::export::write_ply;
 use eclat::radiosity::glb::read_lit_gltf;
+use eclat::radiosity::lit_mesh::LitMesh;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `eclat export`.
 #[derive(Args, Debug)]
 pub struct ExportArgs {
-    /// The solution: a glTF file with per-vertex radiance (`eclat radiosity --glb`).
+    /// The solution: a glTF file (`eclat radiosity --glb`) or a PLY file (`eclat radiosity --ply`) with per-vertex radiance.
     pub solution: PathBuf,
     /// Write it again as glTF 2.0 binary.
     #[arg(long)]
@@ -34,20 +36,27 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
     }
     let name = a.solution.display().to_string();
     let ext = a.solution.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    if ext != "glb" && ext != "gltf" {
+    if !matches!(ext.as_str(), "glb" | "gltf" | "ply") {
         return Err(Failure::input(format!(
-            "{name}: expected a .glb or .gltf solution written by `eclat radiosity --glb`"
+            "{name}: expected a .glb/.gltf or .ply solution written by `eclat radiosity --glb` or `--ply`"
         )));
     }
     if !Path::new(&a.solution).exists() {
         return Err(Failure::input(format!("{name}: no such file")));
     }
-    let lit = match read_lit_gltf(&a.solution) {
-        Ok(Some(lit)) => lit,
-        Ok(None) => {
-            return Err(Failure::input(format!("{name}: not a radiosity solution (no COLOR_0 with an unlit material)")))
+    let lit = if ext == "ply" {
+        let ply = eclat::scene::ply::read_ply(&a.solution).map_err(|e| Failure::input(e.to_string()))?;
+        LitMesh::from_ply(&ply, &name).map_err(|m| Failure::input(format!("{name}: {m}")))?
+    } else {
+        match read_lit_gltf(&a.solution) {
+            Ok(Some(lit)) => lit,
+            Ok(None) => {
+                return Err(Failure::input(format!(
+                    "{name}: not a radiosity solution (no COLOR_0 with an unlit material)"
+                )))
+            }
+            Err(e) => return Err(Failure::input(e)),
         }
-        Err(e) => return Err(Failure::input(e)),
     };
     let out = LitArgs { glb: a.glb.clone(), html: a.html.clone(), serve: false, port: 0, bind: String::new() };
     out.write(&lit)?;

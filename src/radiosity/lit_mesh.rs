@@ -144,6 +144,41 @@ impl LitMesh {
         Ok(out)
     }
 
+    /// The lit mesh of a PLY file written by `eclat radiosity --ply`
+    /// (`radiance_r/g/b` per vertex), as one part named `name`. PLY keeps no
+    /// element values, shapes or camera: each triangle's flat value is the
+    /// average of its corners, the wireframe shows the triangles' edges and
+    /// there is no camera. Errors when the file has no radiance.
+    pub fn from_ply(ply: &crate::scene::ply::PlyMesh, name: &str) -> Result<LitMesh, String> {
+        let n = ply.positions.len();
+        if ply.radiance.len() != n || n == 0 {
+            return Err("no per-vertex radiance_r/radiance_g/radiance_b (not written by eclat radiosity --ply?)".into());
+        }
+        let radiance: Vec<Rgb> = ply.radiance.iter().map(|c| clean(Rgb::new(c.x, c.y, c.z))).collect();
+        let normals = if ply.normals.len() == n { ply.normals.clone() } else { vec![Vec3::Z; n] };
+        let triangles = ply.indices.clone();
+        let triangle_radiance = triangles
+            .iter()
+            .map(|t| (radiance[t[0] as usize] + radiance[t[1] as usize] + radiance[t[2] as usize]) / 3.0)
+            .collect();
+        let mut seen = HashSet::new();
+        let edges = triangles
+            .iter()
+            .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
+            .map(|[a, b]| [a.min(b), a.max(b)])
+            .filter(|e| seen.insert(*e))
+            .collect();
+        let part = LitPart { name: name.to_string(), vertices: 0..n as u32, triangles, triangle_radiance, edges };
+        Ok(LitMesh {
+            positions: ply.positions.clone(),
+            normals,
+            radiance,
+            parts: vec![part],
+            camera: None,
+            triangle_element: Vec::new(),
+        })
+    }
+
     /// Per-triangle values of a per-element field of the solution this
     /// mesh was built from ([`LitMesh::triangle_element`]), e.g. the
     /// solver's radiance after more iterations. Panics if `element` is

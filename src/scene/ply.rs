@@ -31,6 +31,9 @@ pub struct PlyMesh {
     pub normals: Vec<Vec3>,
     /// Per-vertex texture coordinates (same length as `positions`) or empty.
     pub uvs: Vec<Vec2>,
+    /// Per-vertex linear radiance `radiance_r radiance_g radiance_b` (as
+    /// written by `eclat radiosity --ply`; same length as `positions`) or empty.
+    pub radiance: Vec<Vec3>,
     /// Triangles as vertex index triples (all in range).
     pub indices: Vec<[u32; 3]>,
     /// Things accepted but worth reporting (e.g. polygons with more than four
@@ -151,6 +154,9 @@ fn vertex_slot(name: &str) -> usize {
         "nz" => 5,
         "u" | "s" | "texture_u" | "texture_s" => 6,
         "v" | "t" | "texture_v" | "texture_t" => 7,
+        "radiance_r" => 8,
+        "radiance_g" => 9,
+        "radiance_b" => 10,
         _ => NO_SLOT,
     }
 }
@@ -376,7 +382,7 @@ fn parse_body<S: Source>(src: &mut S, elements: &[Element]) -> Result<PlyMesh, S
         return Err(format!("too many vertices ({nv})"));
     }
     let slots: Vec<usize> = vertex.props.iter().map(|p| vertex_slot(&p.name)).collect();
-    let mut have = [false; 8];
+    let mut have = [false; 11];
     for (p, &s) in vertex.props.iter().zip(&slots) {
         if s != NO_SLOT {
             if p.list.is_some() {
@@ -390,6 +396,7 @@ fn parse_body<S: Source>(src: &mut S, elements: &[Element]) -> Result<PlyMesh, S
     }
     let has_n = have[3] && have[4] && have[5];
     let has_uv = have[6] && have[7];
+    let has_radiance = have[8] && have[9] && have[10];
     let mut mesh = PlyMesh::default();
     let mut polygon: Vec<u32> = Vec::new();
     let (mut fans, mut small) = (0usize, 0usize);
@@ -405,8 +412,11 @@ fn parse_body<S: Source>(src: &mut S, elements: &[Element]) -> Result<PlyMesh, S
             if has_uv {
                 mesh.uvs.reserve(cap);
             }
+            if has_radiance {
+                mesh.radiance.reserve(cap);
+            }
             for i in 0..el.count {
-                let mut v = [0.0f64; 8];
+                let mut v = [0.0f64; 11];
                 for (p, &s) in el.props.iter().zip(&slots) {
                     if s == NO_SLOT {
                         skip_prop(src, p).ok_or_else(|| eof(el, i))?;
@@ -420,6 +430,9 @@ fn parse_body<S: Source>(src: &mut S, elements: &[Element]) -> Result<PlyMesh, S
                 }
                 if has_uv {
                     mesh.uvs.push(Vec2::new(v[6] as f32, v[7] as f32));
+                }
+                if has_radiance {
+                    mesh.radiance.push(Vec3::new(v[8] as f32, v[9] as f32, v[10] as f32));
                 }
             }
         } else if el.name == "face" {
