@@ -12,9 +12,13 @@ use eclat::radiosity::hierarchical::{
     RefinementRecord, SceneOccluders,
 };
 use eclat::radiosity::interpolate::vertex_radiance;
+use eclat::radiosity::lit_mesh::LitMesh;
 use eclat::radiosity::{RadiosityMesh, Subdivision};
 use eclat::scene::Scene;
+use eclat::viewer::live::LiveState;
+use eclat::viewer::server::ViewerContent;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Runs the hierarchical solver for `eclat radiosity` (arguments already
@@ -65,6 +69,22 @@ pub fn run(
             opts.bf_epsilon,
             opts.min_area
         );
+        // Live viewer: the patches lit by their emitters, then every
+        // refinement pass's mesh (the hierarchy changes shape between passes).
+        let mut live = None;
+        if a.lit.serve {
+            let e: Vec<eclat::spectrum::Rgb> = (0..patches.len()).map(|i| patches.emission(i)).collect();
+            let v = vertex_radiance(&patches, &e);
+            let lit = LitMesh::from_solution(scene, &patches, &e, &v)
+                .map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
+            let state =
+                Arc::new(LiveState::new("hierarchical", patches.len(), &lit.radiance, &lit.triangle_radiance()));
+            let server =
+                super::view::serve(&a.lit.addr(), ViewerContent { glb: Arc::new(glb), live: Some(state.clone()) })?;
+            live = Some((state, server));
+        }
+        let live_state = live.as_ref().map(|(s, _)| s.clone());
         let snapshot_every = a.snapshot_every.filter(|&k| k > 0);
         let mut snapshot_err: Option<Failure> = None;
         let mut observer = |rec: &RefinementRecord, sol: &HierarchicalSolution| {
@@ -72,6 +92,24 @@ pub fn run(
                 "  pass {:>2}: {:>9} leaves {:>10} links ({} with clusters), {:>3} gather iterations, {:.2} s",
                 rec.pass, rec.leaves, rec.links, rec.cluster_links, rec.iterations, rec.time
             );
+            if let Some(state) = &live_state {
+                let (mesh, b) = sol.leaf_mesh();
+                let v = vertex_radiance(&mesh, &b);
+                match LitMesh::from_solution(scene, &mesh, &b, &v)
+                    .and_then(|lit| Ok((eclat::radiosity::glb::glb_bytes(&lit)?, lit)))
+                {
+                    Ok((glb, lit)) => state.publish_mesh(
+                        glb,
+                        mesh.len(),
+                        rec.pass,
+                        rec.time,
+                        false,
+                        &lit.radiance,
+                        &lit.triangle_radiance(),
+                    ),
+                    Err(m) => eprintln!("warning: live viewer: pass {}: {m}", rec.pass),
+                }
+            }
             let Some(k) = snapshot_every else { return };
             if !rec.pass.is_multiple_of(k) || snapshot_err.is_some() {
                 return;
@@ -119,8 +157,20 @@ pub fn run(
         let t3 = Instant::now();
         let v = vertex_radiance(&mesh, &b);
         let view = SolutionView::new(&mesh, &b, &v);
-        let film = render_solution(scene, &view, a.flat, a.spp);
-        write_outputs(&film, output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        if !a.no_image {
+            let film = render_solution(scene, &view, a.flat, a.spp);
+            write_outputs(&film, output, a.exposure, true).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
+        let lit = if a.lit.glb.is_some() || a.lit.html.is_some() || a.lit.serve {
+            let t = Instant::now();
+            let lit =
+                LitMesh::from_solution(scene, &mesh, &b, &v).map_err(|m| Failure::runtime(format!("lit mesh: {m}")))?;
+            a.lit.write(&lit)?;
+            eprintln!("lit mesh: {} triangles, {:.2} s", lit.triangle_count(), t.elapsed().as_secs_f64());
+            Some(lit)
+        } else {
+            None
+        };
         if let Some(p) = &a.ply {
             write_ply(p, &mesh, &v, !a.ply_ascii).map_err(|e| Failure::runtime(e.to_string()))?;
         }
@@ -144,16 +194,25 @@ pub fn run(
             },
             "passes": sol.log,
         });
-        write_json(log_path, &doc).map_err(|e| Failure::runtime(e.to_string()))?;
+        if !a.no_image || a.log.is_some() {
+            write_json(log_path, &doc).map_err(|e| Failure::runtime(e.to_string()))?;
+        }
         eprintln!(
             "{name}: hierarchical radiosity, {} leaves: {:.2} s total ({:.2} s image) -> {}{}, log {}",
             mesh.len(),
             t_start.elapsed().as_secs_f64(),
             t3.elapsed().as_secs_f64(),
-            output.display(),
+            if a.no_image { "no image".to_string() } else { output.display().to_string() },
             a.ply.as_ref().map(|p| format!(", mesh {}", p.display())).unwrap_or_default(),
-            log_path.display()
+            if a.no_image && a.log.is_none() { "none".to_string() } else { log_path.display().to_string() }
         );
+        if let (Some((state, server)), Some(lit)) = (live, lit) {
+            let glb = eclat::radiosity::glb::glb_bytes(&lit).map_err(Failure::runtime)?;
+            let (v, t) = (lit.radiance.clone(), lit.triangle_radiance());
+            state.publish_mesh(glb, mesh.len(), sol.log.len(), solve_time, true, &v, &t);
+            eprintln!("viewer: solve finished; still serving {}", server.url());
+            server.wait();
+        }
         Ok(())
     })
 }
