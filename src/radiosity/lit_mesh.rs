@@ -231,6 +231,7 @@ impl LitMesh {
             let corners = first.map(|c| [c[0], c[1], c[2], c[2]]).unwrap_or([Vec3::ZERO; 4]);
             mesh.patches.push(Patch {
                 shape: pi as u32,
+                instance: crate::radiosity::NO_INSTANCE,
                 corners,
                 n_corners: 3,
                 normal,
@@ -398,6 +399,7 @@ mod tests {
         let elements = vec![quad([0, 1, 2, 3]), quad([1, 4, 5, 6]), quad([6, 5, 7, 2])];
         let patch = Patch {
             shape: 0,
+            instance: crate::radiosity::NO_INSTANCE,
             corners: [v(0., 0.), v(2., 0.), v(2., 1.), v(0., 1.)],
             n_corners: 4,
             normal: Vec3::Z,
