@@ -83,7 +83,7 @@ impl BoxBvh {
         loop {
             let node = &self.pairs[idx];
             let (h0, h1, n0, n1) = node.hits(&rb, best_t, SLAB_SCALE);
-            let swap = rb.neg >> node.axis & 1 != 0;
+            let swap = rb.neg >> node.axis() & 1 != 0;
             let (first, second, hf, hs, nf, ns) = if swap {
                 (node.child[1], node.child[0], h1, h0, n1, n0)
             } else {

@@ -33,6 +33,7 @@ mod build;
 mod pair;
 #[cfg(test)]
 mod tests;
+mod tri4;
 
 use std::fmt;
 
@@ -155,8 +156,13 @@ pub struct Bvh {
     pairs: Vec<pair::PairNode>,
     /// The whole tree when it is a single leaf.
     root_leaf: Option<pair::ChildRef>,
-    /// Triangle vertices in leaf order.
+    /// Triangle vertices in leaf order (kept for the structural tests only;
+    /// traversal uses `blocks`).
+    #[cfg(test)]
     tris: Vec<[Vec3; 3]>,
+    /// The triangles of each leaf in SIMD layout; leaf children of `pairs`
+    /// (and `root_leaf`) index this array.
+    blocks: Vec<tri4::TriBlock>,
     /// For each entry of `tris`, the caller's triangle index.
     prims: Vec<u32>,
     /// Exact bounds of all (valid) triangles.
@@ -204,14 +210,31 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let (nodes, prims, bounds) = build::build(triangles);
-        let tris = prims.iter().map(|&i| triangles[i as usize]).collect();
-        let (pairs, root_leaf) = pair::convert(&nodes);
+        let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
+        let (mut pairs, mut root_leaf) = pair::convert(&nodes);
+        // Leaf children point at their triangle block instead of the first slot.
+        let mut blocks = Vec::with_capacity(pairs.len() + 1);
+        let mut to_block = |c: &mut pair::ChildRef| {
+            let first = c.index as usize;
+            blocks.push(tri4::TriBlock::new(&tris[first..first + c.count as usize], c.index));
+            c.index = (blocks.len() - 1) as u32;
+        };
+        if let Some(c) = root_leaf.as_mut() {
+            to_block(c);
+        }
+        for p in &mut pairs {
+            for c in p.child.iter_mut().filter(|c| c.count > 0) {
+                to_block(c);
+            }
+        }
         Bvh {
             #[cfg(test)]
             nodes,
             pairs,
             root_leaf,
+            #[cfg(test)]
             tris,
+            blocks,
             prims,
             bounds,
         }
@@ -220,7 +243,7 @@ impl Bvh {
     /// Closest hit with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return None;
         }
         let wr = WatertightRay::new(ray);
@@ -238,7 +261,7 @@ impl Bvh {
     /// Slower than [`Bvh::intersect`]; use it only for non-opaque geometry.
     #[inline]
     pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return None;
         }
         let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
@@ -254,7 +277,7 @@ impl Bvh {
     /// `accept` (see [`Bvh::intersect_filtered`]).
     #[inline]
     pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> bool {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return false;
         }
         let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
@@ -270,7 +293,7 @@ impl Bvh {
     /// first hit found.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return false;
         }
         let wr = WatertightRay::new(ray);
@@ -296,21 +319,21 @@ impl Bvh {
         }
     }
 
-    /// Bytes held by the BVH: nodes, triangle vertices and the index map.
+    /// Bytes held by the BVH: nodes, triangle blocks and the index map.
     pub fn memory_bytes(&self) -> usize {
         self.pairs.len() * std::mem::size_of::<pair::PairNode>()
-            + self.tris.len() * std::mem::size_of::<[Vec3; 3]>()
+            + self.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
             + self.prims.len() * std::mem::size_of::<u32>()
     }
 
     /// Number of triangles stored (input triangles minus skipped non-finite ones).
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.prims.len()
     }
 
     /// True when the BVH holds no triangle.
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
+        self.prims.is_empty()
     }
 
     /// Closest-hit traversal; `K` is the ray's dominant axis.
@@ -328,12 +351,18 @@ impl Bvh {
         let mut best_t = t_max;
         let mut best: Option<(usize, f32, f32)> = None;
         let mut leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
-            let first = c.index as usize;
-            for (j, tri) in self.tris[first..first + c.count as usize].iter().enumerate() {
-                if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, tri[0], tri[1], tri[2]) {
-                    if accept(t, b1, b2, first + j) {
+            let block = &self.blocks[c.index as usize];
+            let mut lanes = block.candidates::<K>(wr, c.count);
+            // Ascending lanes: the scalar test sees the triangles in slot order.
+            while lanes != 0 {
+                let j = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let [v0, v1, v2] = block.tri(j);
+                if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
+                    let slot = block.first as usize + j;
+                    if accept(t, b1, b2, slot) {
                         *best_t = t;
-                        *best = Some((first + j, b1, b2));
+                        *best = Some((slot, b1, b2));
                     }
                 }
             }
@@ -349,28 +378,35 @@ impl Bvh {
             let node = &self.pairs[idx];
             let (h0, h1, n0, n1) = node.hits(&rb, best_t, SLAB_SCALE);
             // Front-to-back: child 1 holds the upper side of the split.
-            let swap = rb.neg >> node.axis & 1 != 0;
-            let (first, second, hf, hs, nf, ns) = if swap {
-                (node.child[1], node.child[0], h1, h0, n1, n0)
+            let swap = rb.neg >> node.axis() & 1 != 0;
+            let (first, second, hf, hs, ns) = if swap {
+                (node.child[1], node.child[0], h1, h0, n0)
             } else {
-                (node.child[0], node.child[1], h0, h1, n0, n1)
+                (node.child[0], node.child[1], h0, h1, n1)
             };
-            let mut next: Option<u32> = None;
-            for (c, h, n) in [(first, hf, nf), (second, hs, ns)] {
-                if !h {
-                    continue;
-                }
-                if c.count > 0 {
-                    leaf(c, &mut best_t, &mut best);
-                } else if next.is_none() {
-                    next = Some(c.index);
+            // Written out for both children (a loop over a two-element array
+            // compiled to a real loop): leaves are tested at once, the nearer
+            // interior child is entered, the farther one pushed.
+            let mut next = u32::MAX;
+            if hf {
+                if first.count > 0 {
+                    leaf(first, &mut best_t, &mut best);
                 } else {
-                    stack[sp] = (c.index, n);
+                    next = first.index;
+                }
+            }
+            if hs {
+                if second.count > 0 {
+                    leaf(second, &mut best_t, &mut best);
+                } else if next == u32::MAX {
+                    next = second.index;
+                } else {
+                    stack[sp] = (second.index, ns);
                     sp += 1;
                 }
             }
-            if let Some(n) = next {
-                idx = n as usize;
+            if next != u32::MAX {
+                idx = next as usize;
                 continue;
             }
             // Pop, skipping nodes that start beyond the closest hit so far.
@@ -398,10 +434,18 @@ impl Bvh {
         mut accept: F,
     ) -> bool {
         let mut leaf = |c: pair::ChildRef| {
-            let first = c.index as usize;
-            self.tris[first..first + c.count as usize].iter().enumerate().any(|(j, tri)| {
-                wr.hit::<K>(t_max, tri[0], tri[1], tri[2]).is_some_and(|(t, b1, b2)| accept(t, b1, b2, first + j))
-            })
+            let block = &self.blocks[c.index as usize];
+            let mut lanes = block.candidates::<K>(wr, c.count);
+            while lanes != 0 {
+                let j = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let [v0, v1, v2] = block.tri(j);
+                if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.first as usize + j))
+                {
+                    return true;
+                }
+            }
+            false
         };
         if let Some(root) = self.root_leaf {
             return leaf(root);
@@ -413,24 +457,31 @@ impl Bvh {
         loop {
             let node = &self.pairs[idx];
             let (h0, h1, _, _) = node.hits(&rb, t_max, SLAB_SCALE);
-            let mut next: Option<u32> = None;
-            for (c, h) in [(node.child[0], h0), (node.child[1], h1)] {
-                if !h {
-                    continue;
-                }
-                if c.count > 0 {
-                    if leaf(c) {
+            let [c0, c1] = node.child;
+            let mut next = u32::MAX;
+            if h0 {
+                if c0.count > 0 {
+                    if leaf(c0) {
                         return true;
                     }
-                } else if next.is_none() {
-                    next = Some(c.index);
                 } else {
-                    stack[sp] = c.index;
+                    next = c0.index;
+                }
+            }
+            if h1 {
+                if c1.count > 0 {
+                    if leaf(c1) {
+                        return true;
+                    }
+                } else if next == u32::MAX {
+                    next = c1.index;
+                } else {
+                    stack[sp] = c1.index;
                     sp += 1;
                 }
             }
-            if let Some(n) = next {
-                idx = n as usize;
+            if next != u32::MAX {
+                idx = next as usize;
                 continue;
             }
             if sp == 0 {

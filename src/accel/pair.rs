@@ -14,26 +14,37 @@ use glam::Vec4Swizzles;
 /// Reference to a child: an interior pair node, or a leaf's triangle range.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) struct ChildRef {
-    /// Pair-node index (interior) or first triangle (leaf).
+    /// Pair-node index (interior) or leaf payload: the first primitive
+    /// ([`super::BoxBvh`]) or the triangle block ([`super::Bvh`]).
     pub index: u32,
     /// Triangle count (leaf), 0 for an interior child.
-    pub count: u32,
+    pub count: u16,
+    /// The parent's split axis (kept in `child[0]`; packing it here keeps
+    /// [`PairNode`] at 64 bytes).
+    pub axis: u16,
 }
 
-/// Two children's boxes, laid out per axis as `(min₀, min₁, max₀, max₁)`.
+/// Two children's boxes, laid out per axis as `(min₀, min₁, max₀, max₁)`:
+/// exactly one 64-byte cache line.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct PairNode {
     x: Vec4,
     y: Vec4,
     z: Vec4,
-    /// The two children.
+    /// The two children (`child[0].axis` is the split axis).
     pub child: [ChildRef; 2],
-    /// Split axis (for front-to-back order).
-    pub axis: u32,
 }
 
+const _: () = assert!(std::mem::size_of::<PairNode>() == 64);
+
 impl PairNode {
+    /// Split axis (for front-to-back order).
+    #[inline(always)]
+    pub fn axis(&self) -> u32 {
+        self.child[0].axis as u32
+    }
+
     /// Slab test of both children; returns `(hit₀, hit₁, t_near₀, t_near₁)`.
     #[inline(always)]
     pub fn hits(&self, rb: &RayBoxes, t_max: f32, scale: f32) -> (bool, bool, f32, f32) {
@@ -56,7 +67,7 @@ pub(crate) fn convert(nodes: &[Node]) -> (Vec<PairNode>, Option<ChildRef>) {
         return (Vec::new(), None);
     }
     if nodes[0].count() > 0 {
-        return (Vec::new(), Some(ChildRef { index: nodes[0].offset(), count: nodes[0].count() as u32 }));
+        return (Vec::new(), Some(ChildRef { index: nodes[0].offset(), count: nodes[0].count() as u16, axis: 0 }));
     }
     let interior = nodes.iter().filter(|n| n.count() == 0).count();
     let mut pairs = Vec::with_capacity(interior);
@@ -69,7 +80,7 @@ pub(crate) fn convert(nodes: &[Node]) -> (Vec<PairNode>, Option<ChildRef>) {
         let n = &nodes[b];
         let me = slot_of[b] as usize;
         let kids = [b + 1, n.offset() as usize];
-        let mut p = PairNode { axis: n.axis(), ..Default::default() };
+        let mut p = PairNode::default();
         let (mut lo, mut hi) = ([[0.0f32; 2]; 3], [[0.0f32; 2]; 3]);
         for (k, &c) in kids.iter().enumerate() {
             let cn = &nodes[c];
@@ -78,15 +89,16 @@ pub(crate) fn convert(nodes: &[Node]) -> (Vec<PairNode>, Option<ChildRef>) {
                 hi[a][k] = cn.hi[a];
             }
             p.child[k] = if cn.count() > 0 {
-                ChildRef { index: cn.offset(), count: cn.count() as u32 }
+                ChildRef { index: cn.offset(), count: cn.count() as u16, axis: 0 }
             } else {
                 let s = pairs.len() as u32;
                 pairs.push(PairNode::default());
                 slot_of[c] = s;
                 stack.push(c);
-                ChildRef { index: s, count: 0 }
+                ChildRef { index: s, count: 0, axis: 0 }
             };
         }
+        p.child[0].axis = n.axis() as u16;
         p.x = Vec4::new(lo[0][0], lo[0][1], hi[0][0], hi[0][1]);
         p.y = Vec4::new(lo[1][0], lo[1][1], hi[1][0], hi[1][1]);
         p.z = Vec4::new(lo[2][0], lo[2][1], hi[2][0], hi[2][1]);

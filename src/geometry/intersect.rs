@@ -13,7 +13,7 @@
 //! surface they start on, so secondary rays do not re-hit it ("acne").
 
 use super::Ray;
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec4};
 
 /// `gamma(n) = n u / (1 - n u)` with `u` the unit round-off of `f32`
 /// (Higham's error-bound constant, as in pbrt).
@@ -158,6 +158,42 @@ impl WatertightRay {
             }
         }
         Some((t, (e1 * inv_det) as f32, (e2 * inv_det) as f32))
+    }
+
+    /// The edge-function test of [`WatertightRay::hit`] on four triangles at
+    /// once (`v[k][a]`: coordinate `a` of vertex `k`, one triangle per lane):
+    /// returns a bit mask of the lanes `hit` may accept. A lane is dropped
+    /// only when its `f32` edge values, computed with exactly the operations
+    /// of `hit`, have mixed signs and none is zero (`hit` rejects those
+    /// without its `f64` fallback); the result of `hit` on the remaining
+    /// lanes decides.
+    #[inline(always)]
+    pub(crate) fn candidates4<const K: usize>(&self, v: &[[Vec4; 3]; 3]) -> u32 {
+        debug_assert_eq!(K, self.kz);
+        // Axes of the permuted frame (see `permute`).
+        let (kx, ky, kz) = match K {
+            0 => (1, 2, 0),
+            1 => (2, 0, 1),
+            _ => (0, 1, 2),
+        };
+        let o = self.o.to_array();
+        let (ox, oy, oz) = (Vec4::splat(o[kx]), Vec4::splat(o[ky]), Vec4::splat(o[kz]));
+        let (sx, sy) = (Vec4::splat(self.sx), Vec4::splat(self.sy));
+        let xy = |vk: &[Vec4; 3]| {
+            let (px, py, pz) = (vk[kx] - ox, vk[ky] - oy, vk[kz] - oz);
+            (px + sx * pz, py + sy * pz)
+        };
+        let (x0, y0) = xy(&v[0]);
+        let (x1, y1) = xy(&v[1]);
+        let (x2, y2) = xy(&v[2]);
+        let e0 = x1 * y2 - y1 * x2;
+        let e1 = x2 * y0 - y2 * x0;
+        let e2 = x0 * y1 - y0 * x1;
+        let z = Vec4::ZERO;
+        let neg = e0.cmplt(z) | e1.cmplt(z) | e2.cmplt(z);
+        let pos = e0.cmpgt(z) | e1.cmpgt(z) | e2.cmpgt(z);
+        let zero = e0.cmpeq(z) | e1.cmpeq(z) | e2.cmpeq(z);
+        (!(neg & pos) | zero).bitmask()
     }
 
     /// Runtime-dispatched [`WatertightRay::hit`].

@@ -234,10 +234,13 @@ impl LightBvh {
     pub fn sample(&self, p: Vec3, n: Vec3, mut u: f32) -> Option<(u32, f32)> {
         let mut node = 0usize;
         let mut pmf = 1.0f32;
+        // Importance of `node` when its parent computed it already.
+        let mut importance = None;
         loop {
             let nd = self.nodes.get(node)?;
             if nd.leaf {
-                return (nd.bounds.importance(p, n) > 0.0 && pmf > 0.0).then_some((nd.index, pmf));
+                let imp = importance.unwrap_or_else(|| nd.bounds.importance(p, n));
+                return (imp > 0.0 && pmf > 0.0).then_some((nd.index, pmf));
             }
             let (c0, c1) = (node + 1, nd.index as usize);
             let i0 = self.nodes[c0].bounds.importance(p, n);
@@ -248,10 +251,12 @@ impl LightBvh {
             let p0 = i0 / (i0 + i1);
             if u < p0 {
                 node = c0;
+                importance = Some(i0);
                 pmf *= p0;
                 u = (u / p0).min(1.0 - f32::EPSILON / 2.0);
             } else {
                 node = c1;
+                importance = Some(i1);
                 pmf *= 1.0 - p0;
                 u = ((u - p0) / (1.0 - p0)).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
             }
@@ -267,6 +272,8 @@ impl LightBvh {
         let depth = 63 - trail.leading_zeros();
         let mut node = 0usize;
         let mut pmf = 1.0f32;
+        // Importance of `node` when its parent computed it already.
+        let mut importance = None;
         for k in (0..depth).rev() {
             let nd = &self.nodes[node];
             let (c0, c1) = (node + 1, nd.index as usize);
@@ -278,12 +285,14 @@ impl LightBvh {
             if (trail >> k) & 1 == 0 {
                 pmf *= i0 / (i0 + i1);
                 node = c0;
+                importance = Some(i0);
             } else {
                 pmf *= i1 / (i0 + i1);
                 node = c1;
+                importance = Some(i1);
             }
         }
-        if self.nodes[node].bounds.importance(p, n) > 0.0 {
+        if importance.unwrap_or_else(|| self.nodes[node].bounds.importance(p, n)) > 0.0 {
             pmf
         } else {
             0.0
