@@ -7,12 +7,16 @@
 //!   the depth bound, for coincident centroids and for non-finite extents.
 //!   Large subtrees are built in parallel with `rayon::join` and large nodes
 //!   are binned in parallel; the tree is identical for any thread count.
-//! * **Layout**: 32-byte, 32-byte-aligned nodes (bounds, offset, count/axis)
-//!   flattened in depth-first order (the first child of an interior node
-//!   directly follows it); triangle vertices copied into leaf order next to
-//!   a `u32` map back to the caller's triangle index.
-//! * **Traversal**: iterative with a fixed 64-entry stack (no allocation),
-//!   nearer child first by the ray direction's sign on the split axis, a
+//! * **Layout**: the build produces 32-byte binary nodes (bounds, offset,
+//!   count/axis) in depth-first order; traversal uses a 4-wide tree
+//!   collapsed from them ([`wide`]: four child boxes per 128-byte node,
+//!   tested in one SIMD pass) whose leaves are blocks of up to four
+//!   triangles in SIMD layout ([`tri4`]), next to a `u32` map back to the
+//!   caller's triangle index.
+//! * **Traversal**: iterative with a fixed stack (no allocation), nearest
+//!   interior child first (the others are pushed with their entry distance
+//!   and skipped on pop when beyond the closest hit), a four-lane
+//!   edge-function pre-test in the leaves, and a
 //!   SIMD slab test on the precomputed inverse direction made conservative
 //!   by a few ulps (pbrt-v4's `1 + 2 gamma(3)` scaling of `t_far`, plus
 //!   outward-padded node bounds), and the watertight triangle test of
@@ -34,6 +38,7 @@ mod pair;
 #[cfg(test)]
 mod tests;
 mod tri4;
+mod wide;
 
 use std::fmt;
 
@@ -49,6 +54,10 @@ pub const MAX_LEAF: usize = 4;
 /// Traversal stack size. The builder bounds the tree depth so a path from the
 /// root never needs more entries.
 const STACK_SIZE: usize = 64;
+
+/// Stack size of the 4-wide traversal: at most three entries per level of a
+/// tree no deeper than the binary one.
+const WIDE_STACK_SIZE: usize = 3 * STACK_SIZE;
 
 /// `1 + 2 gamma(3)`: widens the slab interval to absorb rounding (pbrt-v4),
 /// with a little extra margin so box tests stay conservative w.r.t. the
@@ -152,15 +161,17 @@ pub struct Bvh {
     /// structural tests only; traversal uses `pairs`).
     #[cfg(test)]
     nodes: Vec<Node>,
-    /// Traversal nodes: both children's boxes per node (see [`pair`]).
-    pairs: Vec<pair::PairNode>,
+    /// Traversal nodes: 4-wide, collapsed from the binary build (see [`wide`]).
+    wide: Vec<wide::WideNode>,
+    /// Number of binary nodes the builder produced.
+    binary_nodes: usize,
     /// The whole tree when it is a single leaf.
     root_leaf: Option<pair::ChildRef>,
     /// Triangle vertices in leaf order (kept for the structural tests only;
     /// traversal uses `blocks`).
     #[cfg(test)]
     tris: Vec<[Vec3; 3]>,
-    /// The triangles of each leaf in SIMD layout; leaf children of `pairs`
+    /// The triangles of each leaf in SIMD layout; leaf children of `wide`
     /// (and `root_leaf`) index this array.
     blocks: Vec<tri4::TriBlock>,
     /// For each entry of `tris`, the caller's triangle index.
@@ -211,26 +222,31 @@ impl Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let (nodes, prims, bounds) = build::build(triangles);
         let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
-        let (mut pairs, mut root_leaf) = pair::convert(&nodes);
+        let (mut wide, root) = wide::collapse(&nodes);
         // Leaf children point at their triangle block instead of the first slot.
-        let mut blocks = Vec::with_capacity(pairs.len() + 1);
-        let mut to_block = |c: &mut pair::ChildRef| {
-            let first = c.index as usize;
-            blocks.push(tri4::TriBlock::new(&tris[first..first + c.count as usize], c.index));
-            c.index = (blocks.len() - 1) as u32;
+        let mut blocks = Vec::with_capacity(nodes.len() / 2 + 1);
+        let mut to_block = |first: u32, count: usize| {
+            let f = first as usize;
+            blocks.push(tri4::TriBlock::new(&tris[f..f + count], first));
+            (blocks.len() - 1) as u32
         };
-        if let Some(c) = root_leaf.as_mut() {
-            to_block(c);
-        }
-        for p in &mut pairs {
-            for c in p.child.iter_mut().filter(|c| c.count > 0) {
-                to_block(c);
+        let root_leaf = root.map(|(first, count)| pair::ChildRef {
+            index: to_block(first, count as usize),
+            count: count as u16,
+            axis: 0,
+        });
+        for w in &mut wide {
+            for k in 0..wide::WIDTH {
+                if w.count[k] > 0 {
+                    w.index[k] = to_block(w.index[k], w.count[k] as usize);
+                }
             }
         }
         Bvh {
+            binary_nodes: nodes.len(),
             #[cfg(test)]
             nodes,
-            pairs,
+            wide,
             root_leaf,
             #[cfg(test)]
             tris,
@@ -312,16 +328,12 @@ impl Bvh {
 
     /// Number of nodes (interior and leaves).
     pub fn node_count(&self) -> usize {
-        if self.root_leaf.is_some() {
-            1
-        } else {
-            2 * self.pairs.len() + usize::from(!self.pairs.is_empty())
-        }
+        self.binary_nodes
     }
 
     /// Bytes held by the BVH: nodes, triangle blocks and the index map.
     pub fn memory_bytes(&self) -> usize {
-        self.pairs.len() * std::mem::size_of::<pair::PairNode>()
+        self.wide.len() * std::mem::size_of::<wide::WideNode>()
             + self.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
             + self.prims.len() * std::mem::size_of::<u32>()
     }
@@ -371,37 +383,31 @@ impl Bvh {
             leaf(root, &mut best_t, &mut best);
             return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
         }
-        let mut stack = [(0u32, 0.0f32); STACK_SIZE];
+        let mut stack = [(0u32, 0.0f32); WIDE_STACK_SIZE];
         let mut sp = 0usize;
         let mut idx = 0usize;
         loop {
-            let node = &self.pairs[idx];
-            let (h0, h1, n0, n1) = node.hits(&rb, best_t, SLAB_SCALE);
-            // Front-to-back: child 1 holds the upper side of the split.
-            let swap = rb.neg >> node.axis() & 1 != 0;
-            let (first, second, hf, hs, ns) = if swap {
-                (node.child[1], node.child[0], h1, h0, n0)
-            } else {
-                (node.child[0], node.child[1], h0, h1, n1)
-            };
-            // Written out for both children (a loop over a two-element array
-            // compiled to a real loop): leaves are tested at once, the nearer
-            // interior child is entered, the farther one pushed.
+            let node = &self.wide[idx];
+            let (mut mask, near) = node.hits(&rb, best_t, SLAB_SCALE);
+            let near = near.to_array();
+            // Leaves are tested at once; the nearest interior child is
+            // entered, the others pushed with their entry distance.
             let mut next = u32::MAX;
-            if hf {
-                if first.count > 0 {
-                    leaf(first, &mut best_t, &mut best);
-                } else {
-                    next = first.index;
-                }
-            }
-            if hs {
-                if second.count > 0 {
-                    leaf(second, &mut best_t, &mut best);
+            let mut next_t = f32::INFINITY;
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (index, count) = (node.index[k], node.count[k]);
+                if count > 0 {
+                    leaf(pair::ChildRef { index, count: count as u16, axis: 0 }, &mut best_t, &mut best);
                 } else if next == u32::MAX {
-                    next = second.index;
+                    (next, next_t) = (index, near[k]);
+                } else if near[k] < next_t {
+                    stack[sp] = (next, next_t);
+                    sp += 1;
+                    (next, next_t) = (index, near[k]);
                 } else {
-                    stack[sp] = (second.index, ns);
+                    stack[sp] = (index, near[k]);
                     sp += 1;
                 }
             }
@@ -451,32 +457,25 @@ impl Bvh {
             return leaf(root);
         }
         let rb = RayBoxes::new(ray);
-        let mut stack = [0u32; STACK_SIZE];
+        let mut stack = [0u32; WIDE_STACK_SIZE];
         let mut sp = 0usize;
         let mut idx = 0usize;
         loop {
-            let node = &self.pairs[idx];
-            let (h0, h1, _, _) = node.hits(&rb, t_max, SLAB_SCALE);
-            let [c0, c1] = node.child;
+            let node = &self.wide[idx];
+            let (mut mask, _) = node.hits(&rb, t_max, SLAB_SCALE);
             let mut next = u32::MAX;
-            if h0 {
-                if c0.count > 0 {
-                    if leaf(c0) {
-                        return true;
-                    }
-                } else {
-                    next = c0.index;
-                }
-            }
-            if h1 {
-                if c1.count > 0 {
-                    if leaf(c1) {
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (index, count) = (node.index[k], node.count[k]);
+                if count > 0 {
+                    if leaf(pair::ChildRef { index, count: count as u16, axis: 0 }) {
                         return true;
                     }
                 } else if next == u32::MAX {
-                    next = c1.index;
+                    next = index;
                 } else {
-                    stack[sp] = c1.index;
+                    stack[sp] = index;
                     sp += 1;
                 }
             }
