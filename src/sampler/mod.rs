@@ -34,6 +34,11 @@ pub struct SampleStream {
     /// Values of the current set of four, and which set they belong to.
     buf: [f32; 4],
     buf_set: u32,
+    /// Sobol scramble seed of the first [`SOBOL_SETS`] sets, and the sample
+    /// index shuffled by it (the part of `sobol_burley::sample_4d` that
+    /// depends only on the sample, computed once per stream).
+    sobol_seed: u32,
+    shuffled_rev_index: u32,
 }
 
 impl SampleStream {
@@ -41,13 +46,23 @@ impl SampleStream {
     /// index, independent of crop or tile).
     pub fn new(kind: SamplerKind, seed: u64, pixel: u64, sample_index: u32) -> SampleStream {
         let kind = if sample_index >= SOBOL_MAX_SAMPLES { SamplerKind::Independent } else { kind };
+        let key = mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15)));
+        let (sobol_seed, shuffled_rev_index) = match kind {
+            SamplerKind::Sobol => {
+                let s = sobol_seed(key, 0);
+                (s, sobol_shuffle(sample_index, s))
+            }
+            SamplerKind::Independent => (0, 0),
+        };
         SampleStream {
             kind,
-            key: mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15))),
+            key,
             sample_index,
             dimension: 0,
             buf: [0.0; 4],
             buf_set: u32::MAX,
+            sobol_seed,
+            shuffled_rev_index,
         }
     }
 
@@ -66,9 +81,10 @@ impl SampleStream {
     #[inline]
     fn fill(&mut self, set: u32) {
         self.buf = match self.kind {
+            SamplerKind::Sobol if set < SOBOL_SETS => sobol_4d(self.shuffled_rev_index, set, self.sobol_seed),
             SamplerKind::Sobol => {
                 // Beyond the sets one seed offers, re-seed: a fresh, independent scramble.
-                let seed = (mix64(self.key ^ (set / SOBOL_SETS) as u64) >> 32) as u32;
+                let seed = sobol_seed(self.key, set / SOBOL_SETS);
                 sobol_burley::sample_4d(self.sample_index, set % SOBOL_SETS, seed)
             }
             SamplerKind::Independent => {
@@ -101,6 +117,31 @@ impl SampleStream {
         let y = self.next_1d();
         Vec2::new(x, y)
     }
+}
+
+/// Scramble seed of the Sobol sets `block * SOBOL_SETS ..` of a stream.
+#[inline]
+fn sobol_seed(key: u64, block: u32) -> u32 {
+    (mix64(key ^ block as u64) >> 32) as u32
+}
+
+/// The sample-index shuffle of `sobol_burley::sample_4d` (bit-reversed).
+#[inline]
+fn sobol_shuffle(sample_index: u32, seed: u32) -> u32 {
+    use sobol_burley::parts::{hash, owen_scramble_rev};
+    owen_scramble_rev(sample_index.reverse_bits(), hash(seed ^ 0x79c68e4a))
+}
+
+/// `sobol_burley::sample_4d(sample_index, set, seed)` from the precomputed
+/// [`sobol_shuffle`]`(sample_index, seed)`: the same operations, so the same
+/// values (a test checks).
+#[inline]
+fn sobol_4d(shuffled_rev_index: u32, set: u32, seed: u32) -> [f32; 4] {
+    use sobol_burley::parts::{hash_int4, owen_scramble_int4_rev, sobol_int4_rev, Int4};
+    let sobol = sobol_int4_rev(shuffled_rev_index, set);
+    let s = seed.wrapping_mul(0x9c8f2d3b) ^ set;
+    let scramble: Int4 = [s ^ 0x912f69ba, s ^ 0x174f18ab, s ^ 0x691e72ca, s ^ 0xb40cc1b8].into();
+    owen_scramble_int4_rev(sobol, hash_int4(scramble)).reverse_bits().to_f32_norm()
 }
 
 /// A 64-bit finaliser (SplitMix64 / Stafford variant 13): a bijective hash.
@@ -138,6 +179,20 @@ mod tests {
             // Uniform: mean 1/2 (σ of the mean ≈ 0.0045 for independent), variance 1/12.
             assert!((m - 0.5).abs() < 0.02, "{kind:?} mean {m}");
             assert!((v - 1.0 / 12.0).abs() < 0.01, "{kind:?} var {v}");
+        }
+    }
+
+    #[test]
+    fn sobol_4d_matches_sobol_burley() {
+        for seed in [0u32, 1, 0x1234_5678, u32::MAX] {
+            for index in (0..SOBOL_MAX_SAMPLES).step_by(97).chain([0, 1, 2, 63, SOBOL_MAX_SAMPLES - 1]) {
+                let sh = sobol_shuffle(index, seed);
+                for set in [0, 1, 2, 7, SOBOL_SETS / 2, SOBOL_SETS - 1] {
+                    let a = sobol_4d(sh, set, seed);
+                    let b = sobol_burley::sample_4d(index, set, seed);
+                    assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "index {index} set {set} seed {seed}");
+                }
+            }
         }
     }
 

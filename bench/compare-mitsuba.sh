@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Eclat against Mitsuba 3.9.1 on the shared Cornell box, same machine, same cores.
+#
+# Creates (once) a Python venv outside the repository with mitsuba==3.9.1,
+# builds Eclat (release), then runs both renderers alternately for several
+# rounds and prints a table: time, samples/s, time ratio, relative MSE against
+# Tungsten's reference, and equal-time error. Not for CI (it downloads
+# Mitsuba and takes minutes).
+#
+# Usage: bench/compare-mitsuba.sh [--rounds N] [--spp N] [--threads N] [--resolution N] [--json FILE]
+# Needs: python3 with venv, network access for pip (first run), libLLVM >= 16 for
+# Mitsuba's llvm_ad_rgb variant (found automatically, or set DRJIT_LIBLLVM_PATH).
+# Environment: ECLAT_BENCH_VENV (default ${XDG_CACHE_HOME:-~/.cache}/eclat-bench/venv),
+#              ECLAT_SCENES (default ../shared/scenes/cornell-box relative to the repo).
+set -euo pipefail
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="${ECLAT_BENCH_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/eclat-bench/venv}"
+scenes="${ECLAT_SCENES:-$repo/../shared/scenes/cornell-box}"
+
+if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+fi
+if ! "$venv/bin/python" -c 'import mitsuba, sys; sys.exit(mitsuba.__version__ != "3.9.1")' 2>/dev/null; then
+    "$venv/bin/pip" install --quiet "mitsuba==3.9.1"
+fi
+
+# Dr.Jit's LLVM backend (llvm_ad_rgb) needs libLLVM >= 16 (Debian 12 ships 14 and 15
+# by default, which fail with "Cannot select ... fminimum"): `apt-get install libllvm19`.
+if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
+    for lib in $(ls -v /usr/lib/x86_64-linux-gnu/libLLVM-[0-9]*.so /usr/lib/llvm-*/lib/libLLVM*.so 2>/dev/null | sort -V -r); do
+        v="$(basename "$lib" | grep -o '[0-9][0-9]*' | head -1)"
+        if [ "${v:-0}" -ge 16 ]; then
+            export DRJIT_LIBLLVM_PATH="$lib"
+            break
+        fi
+    done
+fi
+
+(cd "$repo" && cargo build --release --quiet)
+exec "$venv/bin/python" "$repo/bench/compare_mitsuba.py" \
+    --eclat "$repo/target/release/eclat" --python "$venv/bin/python" --scenes "$scenes" "$@"
