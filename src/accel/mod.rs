@@ -13,7 +13,8 @@
 //!   tested in one SIMD pass) whose leaves are blocks of up to four
 //!   triangles in SIMD layout ([`tri4`]), next to a `u32` map back to the
 //!   caller's triangle index.
-//! * **Traversal**: iterative with a fixed stack (no allocation), nearest
+//! * **Traversal**: iterative with a small inline stack (no allocation for
+//!   any tree the SAH builder makes in practice), nearest
 //!   interior child first (the others are pushed with their entry distance
 //!   and skipped on pop when beyond the closest hit), a four-lane
 //!   edge-function pre-test in the leaves, and a
@@ -55,9 +56,51 @@ pub const MAX_LEAF: usize = 4;
 /// root never needs more entries.
 const STACK_SIZE: usize = 64;
 
-/// Stack size of the 4-wide traversal: at most three entries per level of a
-/// tree no deeper than the binary one.
-const WIDE_STACK_SIZE: usize = 3 * STACK_SIZE;
+/// Entries of the 4-wide traversal stack kept inline. A wide node pushes at
+/// most three, and SAH trees are shallow (ten 4-wide levels for a million
+/// triangles), so deeper stacks spill to the heap only for pathological
+/// trees; a small inline array keeps the per-ray initialisation cheap (a
+/// 192-entry array, enough for any tree the builder makes, cost 4 % of a
+/// Cornell-box render just to zero).
+const INLINE_STACK: usize = 32;
+
+/// Traversal stack: [`INLINE_STACK`] entries inline, the rest (never, for
+/// SAH-built trees) in a `Vec`.
+struct TraversalStack<T: Copy + Default> {
+    inline: [T; INLINE_STACK],
+    len: usize,
+    spill: Vec<T>,
+}
+
+impl<T: Copy + Default> TraversalStack<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        TraversalStack { inline: [T::default(); INLINE_STACK], len: 0, spill: Vec::new() }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, v: T) {
+        if self.len < INLINE_STACK {
+            self.inline[self.len] = v;
+        } else {
+            self.spill.push(v);
+        }
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        if self.len < INLINE_STACK {
+            Some(self.inline[self.len])
+        } else {
+            self.spill.pop()
+        }
+    }
+}
 
 /// `1 + 2 gamma(3)`: widens the slab interval to absorb rounding (pbrt-v4),
 /// with a little extra margin so box tests stay conservative w.r.t. the
@@ -383,8 +426,7 @@ impl Bvh {
             leaf(root, &mut best_t, &mut best);
             return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
         }
-        let mut stack = [(0u32, 0.0f32); WIDE_STACK_SIZE];
-        let mut sp = 0usize;
+        let mut stack = TraversalStack::<(u32, f32)>::new();
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
@@ -403,12 +445,10 @@ impl Bvh {
                 } else if next == u32::MAX {
                     (next, next_t) = (index, near[k]);
                 } else if near[k] < next_t {
-                    stack[sp] = (next, next_t);
-                    sp += 1;
+                    stack.push((next, next_t));
                     (next, next_t) = (index, near[k]);
                 } else {
-                    stack[sp] = (index, near[k]);
-                    sp += 1;
+                    stack.push((index, near[k]));
                 }
             }
             if next != u32::MAX {
@@ -417,11 +457,9 @@ impl Bvh {
             }
             // Pop, skipping nodes that start beyond the closest hit so far.
             loop {
-                if sp == 0 {
+                let Some((n, t_near)) = stack.pop() else {
                     return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
-                }
-                sp -= 1;
-                let (n, t_near) = stack[sp];
+                };
                 if t_near <= best_t * SLAB_SCALE {
                     idx = n as usize;
                     break;
@@ -457,8 +495,7 @@ impl Bvh {
             return leaf(root);
         }
         let rb = RayBoxes::new(ray);
-        let mut stack = [0u32; WIDE_STACK_SIZE];
-        let mut sp = 0usize;
+        let mut stack = TraversalStack::<u32>::new();
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
@@ -475,19 +512,15 @@ impl Bvh {
                 } else if next == u32::MAX {
                     next = index;
                 } else {
-                    stack[sp] = index;
-                    sp += 1;
+                    stack.push(index);
                 }
             }
             if next != u32::MAX {
                 idx = next as usize;
                 continue;
             }
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            idx = stack[sp] as usize;
+            let Some(n) = stack.pop() else { return false };
+            idx = n as usize;
         }
     }
 }

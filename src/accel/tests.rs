@@ -94,6 +94,18 @@ fn validate(bvh: &Bvh, input: &[[Vec3; 3]]) -> usize {
 }
 
 #[test]
+fn traversal_stack_spills_past_its_inline_part() {
+    let mut st = TraversalStack::<u32>::new();
+    for i in 0..3 * INLINE_STACK as u32 {
+        st.push(i);
+    }
+    for i in (0..3 * INLINE_STACK as u32).rev() {
+        assert_eq!(st.pop(), Some(i));
+    }
+    assert_eq!(st.pop(), None);
+}
+
+#[test]
 fn node_is_32_bytes_and_bvh_is_shareable() {
     assert_eq!(std::mem::size_of::<Node>(), 32);
     fn assert_traits<T: Send + Sync + Clone + std::fmt::Debug>() {}
