@@ -7,7 +7,10 @@
 # Tungsten's reference, and equal-time error. Not for CI (it downloads
 # Mitsuba and takes minutes).
 #
-# Usage: bench/compare-mitsuba.sh [--rounds N] [--spp N] [--threads N] [--resolution N] [--json FILE]
+# Usage: bench/compare-mitsuba.sh [--native] [--rounds N] [--spp N] [--threads N] [--resolution N] [--json FILE]
+#   --native  build Eclat with -C target-cpu=native (into target/native) instead of the
+#             portable x86-64 release build; Mitsuba's LLVM variant JIT-compiles for the
+#             host CPU, so this is the like-for-like comparison. Images are identical.
 # Needs: python3 with venv, network access for pip (first run), libLLVM >= 16 for
 # Mitsuba's llvm_ad_rgb variant (found automatically, or set DRJIT_LIBLLVM_PATH).
 # Environment: ECLAT_BENCH_VENV (default ${XDG_CACHE_HOME:-~/.cache}/eclat-bench/venv),
@@ -36,6 +39,13 @@ if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
     done
 fi
 
-(cd "$repo" && cargo build --release --quiet)
+eclat="$repo/target/release/eclat"
+if [ "${1:-}" = "--native" ]; then
+    shift
+    (cd "$repo" && RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$repo/target/native" cargo build --release --quiet)
+    eclat="$repo/target/native/release/eclat"
+else
+    (cd "$repo" && cargo build --release --quiet)
+fi
 exec "$venv/bin/python" "$repo/bench/compare_mitsuba.py" \
-    --eclat "$repo/target/release/eclat" --python "$venv/bin/python" --scenes "$scenes" "$@"
+    --eclat "$eclat" --python "$venv/bin/python" --scenes "$scenes" "$@"
