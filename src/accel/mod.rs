@@ -9,9 +9,9 @@
 //!   are binned in parallel; the tree is identical for any thread count.
 //! * **Layout**: the build produces 32-byte binary nodes (bounds, offset,
 //!   count/axis) in depth-first order; traversal uses a 4-wide tree
-//!   collapsed from them ([`wide`]: four child boxes per 128-byte node,
+//!   collapsed from them (`wide.rs`: four child boxes per 128-byte node,
 //!   tested in one SIMD pass) whose leaves are blocks of up to four
-//!   triangles in SIMD layout ([`tri4`]), next to a `u32` map back to the
+//!   triangles in SIMD layout (`tri4.rs`), next to a `u32` map back to the
 //!   caller's triangle index.
 //! * **Traversal**: iterative with a small inline stack (no allocation for
 //!   any tree the SAH builder makes in practice), nearest
@@ -29,9 +29,10 @@
 //!   [`Bvh::occluded_filtered`]): the same loops with a per-candidate accept
 //!   callback (alpha); the unfiltered queries instantiate it with a constant
 //!   `true`, which compiles away.
-//! * **Other primitives** ([`BoxBvh`]): the same builder and node layout over
-//!   bounding boxes, with caller closures as leaf tests (analytic shapes, the
-//!   top level over object instances).
+//! * **Other primitives** ([`BoxBvh`]): the same builder over bounding
+//!   boxes, traversed in the paired-child layout (`pair.rs`), with caller
+//!   closures as leaf tests (analytic shapes, the top level over object
+//!   instances).
 
 mod boxes;
 mod build;

@@ -1,5 +1,6 @@
-//! The traversal layout: each interior node stores the boxes of *both*
-//! children in one 64-byte cache line.
+//! The traversal layout of [`super::BoxBvh`] (the triangle BVH uses the
+//! 4-wide layout of [`super::wide`]): each interior node stores the boxes of
+//! *both* children in one 64-byte cache line.
 //!
 //! Profiling the binary layout (one box per node) on a million-triangle mesh
 //! showed more than half the closest-hit time waiting on node loads, many of
