@@ -7,12 +7,17 @@
 //!   the depth bound, for coincident centroids and for non-finite extents.
 //!   Large subtrees are built in parallel with `rayon::join` and large nodes
 //!   are binned in parallel; the tree is identical for any thread count.
-//! * **Layout**: 32-byte, 32-byte-aligned nodes (bounds, offset, count/axis)
-//!   flattened in depth-first order (the first child of an interior node
-//!   directly follows it); triangle vertices copied into leaf order next to
-//!   a `u32` map back to the caller's triangle index.
-//! * **Traversal**: iterative with a fixed 64-entry stack (no allocation),
-//!   nearer child first by the ray direction's sign on the split axis, a
+//! * **Layout**: the build produces 32-byte binary nodes (bounds, offset,
+//!   count/axis) in depth-first order; traversal uses a 4-wide tree
+//!   collapsed from them (`wide.rs`: four child boxes per 128-byte node,
+//!   tested in one SIMD pass) whose leaves are blocks of up to four
+//!   triangles in SIMD layout (`tri4.rs`), next to a `u32` map back to the
+//!   caller's triangle index.
+//! * **Traversal**: iterative with a small inline stack (no allocation for
+//!   any tree the SAH builder makes in practice), nearest
+//!   interior child first (the others are pushed with their entry distance
+//!   and skipped on pop when beyond the closest hit), a four-lane
+//!   edge-function pre-test in the leaves, and a
 //!   SIMD slab test on the precomputed inverse direction made conservative
 //!   by a few ulps (pbrt-v4's `1 + 2 gamma(3)` scaling of `t_far`, plus
 //!   outward-padded node bounds), and the watertight triangle test of
@@ -24,9 +29,10 @@
 //!   [`Bvh::occluded_filtered`]): the same loops with a per-candidate accept
 //!   callback (alpha); the unfiltered queries instantiate it with a constant
 //!   `true`, which compiles away.
-//! * **Other primitives** ([`BoxBvh`]): the same builder and node layout over
-//!   bounding boxes, with caller closures as leaf tests (analytic shapes, the
-//!   top level over object instances).
+//! * **Other primitives** ([`BoxBvh`]): the same builder over bounding
+//!   boxes, traversed in the paired-child layout (`pair.rs`), with caller
+//!   closures as leaf tests (analytic shapes, the top level over object
+//!   instances).
 
 mod boxes;
 mod build;
@@ -34,6 +40,8 @@ mod pair;
 #[cfg(test)]
 mod tests;
 mod tree;
+mod tri4;
+mod wide;
 
 use std::fmt;
 
@@ -50,6 +58,52 @@ pub const MAX_LEAF: usize = 4;
 /// Traversal stack size. The builder bounds the tree depth so a path from the
 /// root never needs more entries.
 const STACK_SIZE: usize = 64;
+
+/// Entries of the 4-wide traversal stack kept inline. A wide node pushes at
+/// most three, and SAH trees are shallow (ten 4-wide levels for a million
+/// triangles), so deeper stacks spill to the heap only for pathological
+/// trees; a small inline array keeps the per-ray initialisation cheap (a
+/// 192-entry array, enough for any tree the builder makes, cost 4 % of a
+/// Cornell-box render just to zero).
+const INLINE_STACK: usize = 32;
+
+/// Traversal stack: [`INLINE_STACK`] entries inline, the rest (never, for
+/// SAH-built trees) in a `Vec`.
+struct TraversalStack<T: Copy + Default> {
+    inline: [T; INLINE_STACK],
+    len: usize,
+    spill: Vec<T>,
+}
+
+impl<T: Copy + Default> TraversalStack<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        TraversalStack { inline: [T::default(); INLINE_STACK], len: 0, spill: Vec::new() }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, v: T) {
+        if self.len < INLINE_STACK {
+            self.inline[self.len] = v;
+        } else {
+            self.spill.push(v);
+        }
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        if self.len < INLINE_STACK {
+            Some(self.inline[self.len])
+        } else {
+            self.spill.pop()
+        }
+    }
+}
 
 /// `1 + 2 gamma(3)`: widens the slab interval to absorb rounding (pbrt-v4),
 /// with a little extra margin so box tests stay conservative w.r.t. the
@@ -153,12 +207,19 @@ pub struct Bvh {
     /// structural tests only; traversal uses `pairs`).
     #[cfg(test)]
     nodes: Vec<Node>,
-    /// Traversal nodes: both children's boxes per node (see [`pair`]).
-    pairs: Vec<pair::PairNode>,
+    /// Traversal nodes: 4-wide, collapsed from the binary build (see [`wide`]).
+    wide: Vec<wide::WideNode>,
+    /// Number of binary nodes the builder produced.
+    binary_nodes: usize,
     /// The whole tree when it is a single leaf.
     root_leaf: Option<pair::ChildRef>,
-    /// Triangle vertices in leaf order.
+    /// Triangle vertices in leaf order (kept for the structural tests only;
+    /// traversal uses `blocks`).
+    #[cfg(test)]
     tris: Vec<[Vec3; 3]>,
+    /// The triangles of each leaf in SIMD layout; leaf children of `wide`
+    /// (and `root_leaf`) index this array.
+    blocks: Vec<tri4::TriBlock>,
     /// For each entry of `tris`, the caller's triangle index.
     prims: Vec<u32>,
     /// Exact bounds of all (valid) triangles.
@@ -206,14 +267,36 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let (nodes, prims, bounds) = build::build(triangles);
-        let tris = prims.iter().map(|&i| triangles[i as usize]).collect();
-        let (pairs, root_leaf) = pair::convert(&nodes);
+        let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
+        let (mut wide, root) = wide::collapse(&nodes);
+        // Leaf children point at their triangle block instead of the first slot.
+        let mut blocks = Vec::with_capacity(nodes.len() / 2 + 1);
+        let mut to_block = |first: u32, count: usize| {
+            let f = first as usize;
+            blocks.push(tri4::TriBlock::new(&tris[f..f + count], first));
+            (blocks.len() - 1) as u32
+        };
+        let root_leaf = root.map(|(first, count)| pair::ChildRef {
+            index: to_block(first, count as usize),
+            count: count as u16,
+            axis: 0,
+        });
+        for w in &mut wide {
+            for k in 0..wide::WIDTH {
+                if w.count[k] > 0 {
+                    w.index[k] = to_block(w.index[k], w.count[k] as usize);
+                }
+            }
+        }
         Bvh {
+            binary_nodes: nodes.len(),
             #[cfg(test)]
             nodes,
-            pairs,
+            wide,
             root_leaf,
+            #[cfg(test)]
             tris,
+            blocks,
             prims,
             bounds,
         }
@@ -222,7 +305,7 @@ impl Bvh {
     /// Closest hit with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return None;
         }
         let wr = WatertightRay::new(ray);
@@ -240,7 +323,7 @@ impl Bvh {
     /// Slower than [`Bvh::intersect`]; use it only for non-opaque geometry.
     #[inline]
     pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return None;
         }
         let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
@@ -256,7 +339,7 @@ impl Bvh {
     /// `accept` (see [`Bvh::intersect_filtered`]).
     #[inline]
     pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> bool {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return false;
         }
         let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
@@ -272,7 +355,7 @@ impl Bvh {
     /// first hit found.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.tris.is_empty() {
+        if self.prims.is_empty() {
             return false;
         }
         let wr = WatertightRay::new(ray);
@@ -291,28 +374,24 @@ impl Bvh {
 
     /// Number of nodes (interior and leaves).
     pub fn node_count(&self) -> usize {
-        if self.root_leaf.is_some() {
-            1
-        } else {
-            2 * self.pairs.len() + usize::from(!self.pairs.is_empty())
-        }
+        self.binary_nodes
     }
 
-    /// Bytes held by the BVH: nodes, triangle vertices and the index map.
+    /// Bytes held by the BVH: nodes, triangle blocks and the index map.
     pub fn memory_bytes(&self) -> usize {
-        self.pairs.len() * std::mem::size_of::<pair::PairNode>()
-            + self.tris.len() * std::mem::size_of::<[Vec3; 3]>()
+        self.wide.len() * std::mem::size_of::<wide::WideNode>()
+            + self.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
             + self.prims.len() * std::mem::size_of::<u32>()
     }
 
     /// Number of triangles stored (input triangles minus skipped non-finite ones).
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.prims.len()
     }
 
     /// True when the BVH holds no triangle.
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
+        self.prims.is_empty()
     }
 
     /// Closest-hit traversal; `K` is the ray's dominant axis.
@@ -330,12 +409,18 @@ impl Bvh {
         let mut best_t = t_max;
         let mut best: Option<(usize, f32, f32)> = None;
         let mut leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
-            let first = c.index as usize;
-            for (j, tri) in self.tris[first..first + c.count as usize].iter().enumerate() {
-                if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, tri[0], tri[1], tri[2]) {
-                    if accept(t, b1, b2, first + j) {
+            let block = &self.blocks[c.index as usize];
+            let mut lanes = block.candidates::<K>(wr, c.count);
+            // Ascending lanes: the scalar test sees the triangles in slot order.
+            while lanes != 0 {
+                let j = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let [v0, v1, v2] = block.tri(j);
+                if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
+                    let slot = block.first as usize + j;
+                    if accept(t, b1, b2, slot) {
                         *best_t = t;
-                        *best = Some((first + j, b1, b2));
+                        *best = Some((slot, b1, b2));
                     }
                 }
             }
@@ -344,44 +429,40 @@ impl Bvh {
             leaf(root, &mut best_t, &mut best);
             return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
         }
-        let mut stack = [(0u32, 0.0f32); STACK_SIZE];
-        let mut sp = 0usize;
+        let mut stack = TraversalStack::<(u32, f32)>::new();
         let mut idx = 0usize;
         loop {
-            let node = &self.pairs[idx];
-            let (h0, h1, n0, n1) = node.hits(&rb, best_t, SLAB_SCALE);
-            // Front-to-back: child 1 holds the upper side of the split.
-            let swap = rb.neg >> node.axis & 1 != 0;
-            let (first, second, hf, hs, nf, ns) = if swap {
-                (node.child[1], node.child[0], h1, h0, n1, n0)
-            } else {
-                (node.child[0], node.child[1], h0, h1, n0, n1)
-            };
-            let mut next: Option<u32> = None;
-            for (c, h, n) in [(first, hf, nf), (second, hs, ns)] {
-                if !h {
-                    continue;
-                }
-                if c.count > 0 {
-                    leaf(c, &mut best_t, &mut best);
-                } else if next.is_none() {
-                    next = Some(c.index);
+            let node = &self.wide[idx];
+            let (mut mask, near) = node.hits(&rb, best_t, SLAB_SCALE);
+            let near = near.to_array();
+            // Leaves are tested at once; the nearest interior child is
+            // entered, the others pushed with their entry distance.
+            let mut next = u32::MAX;
+            let mut next_t = f32::INFINITY;
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (index, count) = (node.index[k], node.count[k]);
+                if count > 0 {
+                    leaf(pair::ChildRef { index, count: count as u16, axis: 0 }, &mut best_t, &mut best);
+                } else if next == u32::MAX {
+                    (next, next_t) = (index, near[k]);
+                } else if near[k] < next_t {
+                    stack.push((next, next_t));
+                    (next, next_t) = (index, near[k]);
                 } else {
-                    stack[sp] = (c.index, n);
-                    sp += 1;
+                    stack.push((index, near[k]));
                 }
             }
-            if let Some(n) = next {
-                idx = n as usize;
+            if next != u32::MAX {
+                idx = next as usize;
                 continue;
             }
             // Pop, skipping nodes that start beyond the closest hit so far.
             loop {
-                if sp == 0 {
+                let Some((n, t_near)) = stack.pop() else {
                     return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
-                }
-                sp -= 1;
-                let (n, t_near) = stack[sp];
+                };
                 if t_near <= best_t * SLAB_SCALE {
                     idx = n as usize;
                     break;
@@ -400,46 +481,49 @@ impl Bvh {
         mut accept: F,
     ) -> bool {
         let mut leaf = |c: pair::ChildRef| {
-            let first = c.index as usize;
-            self.tris[first..first + c.count as usize].iter().enumerate().any(|(j, tri)| {
-                wr.hit::<K>(t_max, tri[0], tri[1], tri[2]).is_some_and(|(t, b1, b2)| accept(t, b1, b2, first + j))
-            })
+            let block = &self.blocks[c.index as usize];
+            let mut lanes = block.candidates::<K>(wr, c.count);
+            while lanes != 0 {
+                let j = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let [v0, v1, v2] = block.tri(j);
+                if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.first as usize + j))
+                {
+                    return true;
+                }
+            }
+            false
         };
         if let Some(root) = self.root_leaf {
             return leaf(root);
         }
         let rb = RayBoxes::new(ray);
-        let mut stack = [0u32; STACK_SIZE];
-        let mut sp = 0usize;
+        let mut stack = TraversalStack::<u32>::new();
         let mut idx = 0usize;
         loop {
-            let node = &self.pairs[idx];
-            let (h0, h1, _, _) = node.hits(&rb, t_max, SLAB_SCALE);
-            let mut next: Option<u32> = None;
-            for (c, h) in [(node.child[0], h0), (node.child[1], h1)] {
-                if !h {
-                    continue;
-                }
-                if c.count > 0 {
-                    if leaf(c) {
+            let node = &self.wide[idx];
+            let (mut mask, _) = node.hits(&rb, t_max, SLAB_SCALE);
+            let mut next = u32::MAX;
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (index, count) = (node.index[k], node.count[k]);
+                if count > 0 {
+                    if leaf(pair::ChildRef { index, count: count as u16, axis: 0 }) {
                         return true;
                     }
-                } else if next.is_none() {
-                    next = Some(c.index);
+                } else if next == u32::MAX {
+                    next = index;
                 } else {
-                    stack[sp] = c.index;
-                    sp += 1;
+                    stack.push(index);
                 }
             }
-            if let Some(n) = next {
-                idx = n as usize;
+            if next != u32::MAX {
+                idx = next as usize;
                 continue;
             }
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            idx = stack[sp] as usize;
+            let Some(n) = stack.pop() else { return false };
+            idx = n as usize;
         }
     }
 }
