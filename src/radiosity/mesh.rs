@@ -4,7 +4,7 @@
 //! [`Patch`] (a coplanar pair of triangles forming a convex quad stays a
 //! quad), each patch is subdivided into [`Element`]s on a regular grid
 //! (quads: `nu × nv` sub-quads; triangles: `n²` sub-triangles), and elements
-//! of one patch share [`Vertex`]-indices so values can be interpolated
+//! of one patch share vertex indices so values can be interpolated
 //! smoothly without blurring across creases between patches.
 
 use super::RadiosityError;

@@ -2,7 +2,7 @@
 //!
 //! Classical radiosity needs a form factor for every pair of `n` elements:
 //! O(n²). Here every input patch is the root of a quadtree of elements
-//! ([`tree`]), and energy travels along **links** between nodes at whatever
+//! (`tree`), and energy travels along **links** between nodes at whatever
 //! level is accurate enough: a link is split (its larger node subdivided)
 //! while the BF oracle `ρ · B_source · F̂` exceeds `bf_epsilon` (relative to
 //! the scene's mean radiance) and the node is larger than `min_area`, so large
@@ -63,7 +63,7 @@ pub struct HierarchicalOptions {
     /// only on the errors the spreads measure): more links, more robust.
     pub bf_plain: bool,
     /// Start from a volume hierarchy over the patches and one self-link of
-    /// its root (see [`cluster`]) instead of linking every pair of patches.
+    /// its root (see [`Clusters`]) instead of linking every pair of patches.
     pub clustering: bool,
 }
 

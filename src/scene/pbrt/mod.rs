@@ -71,7 +71,7 @@ pub fn load(path: &Path) -> std::result::Result<Scene, SceneError> {
     load_bytes(&bytes, &name, dir)
 }
 
-/// Loads a pbrt-v4 scene from a string, like [`load`]; `name` is the file
+/// Loads a pbrt-v4 scene from a string, like [`crate::scene::load`]; `name` is the file
 /// name used in messages and `base_dir` plays the role of the file's
 /// directory for relative `Include`/`Import` names.
 pub fn load_str(source: &str, name: &str, base_dir: &Path) -> std::result::Result<Scene, SceneError> {
