@@ -106,9 +106,10 @@ fn per_shape(mesh: &RadiosityMesh, b: &[Rgb], shapes: usize) -> Vec<f64> {
 
 /// Cornell box: hierarchical radiosity (ε = 0.01) against classical
 /// radiosity on a uniform 3000-element mesh (analytic factors, 8 shadow rays
-/// per pair, reciprocity enforced), per-surface mean radiance. Measured:
-/// within 1.7 % on every surface but the ceiling (−2.6 %); the 2 %
-/// target is not met on the ceiling yet, so the tolerance here is 3 %.
+/// per pair, reciprocity enforced), per-surface mean radiance within the
+/// issue's 2 % (measured: 1.9 % worst, the ceiling; the classical mesh itself
+/// moves by under 0.4 % from 3000 to 6000 elements). Without the per-receiver
+/// error budget the ceiling was 2.6 % dark.
 #[test]
 fn cornell_box_hierarchical_agrees_with_classical() {
     let scene = cornell();
@@ -128,7 +129,7 @@ fn cornell_box_hierarchical_agrees_with_classical() {
     for (s, (a, b)) in h.iter().zip(&c).enumerate() {
         eprintln!("shape {s}: hierarchical {a:.5} classical {b:.5} ({:+.2} %)", 100.0 * (a - b) / b);
         if scene.shapes[s].emission.is_none() {
-            assert!((a - b).abs() <= 0.03 * b, "shape {s}: {a} vs {b}");
+            assert!((a - b).abs() <= 0.02 * b, "shape {s}: {a} vs {b}");
         }
     }
 }

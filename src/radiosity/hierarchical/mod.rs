@@ -535,6 +535,63 @@ fn refine(sol: &mut HierarchicalSolution, occ: &dyn Occluders, opts: &Hierarchic
     split + cluster_split
 }
 
+/// Quadtree levels on which [`receiver_budget`] applies.
+const BUDGET_LEVELS: u8 = 6;
+
+/// The oracle bounds each link's error, but a receiver's leaves inherit the
+/// errors of *all* its links, and those add up with one sign: a coarse
+/// ceiling node linked to dozens of floor pieces, each partly hidden by the
+/// light fixture under it, hands every leaf the same visibility, spreading
+/// the fixture's shadow (measured: the ceiling above the fixture 35× too
+/// bright, around it 11 % too dark), while each link alone is under ε. So
+/// on coarse receivers (the top [`BUDGET_LEVELS`] levels of a patch, where
+/// such errors are large and links few) the errors a receiver keeps are
+/// also summed, `ρ·B_src·ΔF` plus, for partly visible links, `ρ·B_src·F`;
+/// while the sum exceeds `epsilon`, its largest links are split at the
+/// receiver.
+fn receiver_budget(sol: &HierarchicalSolution, mut decisions: Vec<Split>, min_area: f32, epsilon: f32) -> Vec<Split> {
+    let h = &sol.hierarchy;
+    let b = &sol.radiance;
+    let runs = receiver_runs(&sol.links);
+    let extra: Vec<Vec<usize>> = runs
+        .par_iter()
+        .map(|run| {
+            let r = &h.nodes[sol.links[run.start].recv as usize];
+            if r.area <= min_area || r.level >= BUDGET_LEVELS {
+                return Vec::new();
+            }
+            let rho = h.reflectance[r.patch as usize].max_component();
+            let mut errs: Vec<(f32, usize)> = run
+                .clone()
+                .filter(|&k| decisions[k] == Split::Keep)
+                .map(|k| {
+                    let l = &sol.links[k];
+                    let partial = if l.v < 1.0 { l.fu } else { 0.0 };
+                    (rho * b[l.src as usize].max_component() * (l.df + partial), k)
+                })
+                .collect();
+            let mut total: f32 = errs.iter().map(|e| e.0).sum();
+            if total <= epsilon {
+                return Vec::new();
+            }
+            errs.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            let mut out = Vec::new();
+            for (e, k) in errs {
+                if total <= epsilon {
+                    break;
+                }
+                total -= e;
+                out.push(k);
+            }
+            out
+        })
+        .collect();
+    for k in extra.into_iter().flatten() {
+        decisions[k] = Split::Receiver;
+    }
+    decisions
+}
+
 /// Refinement of the links between quadtree nodes (see [`refine`]).
 fn refine_surfaces(
     sol: &mut HierarchicalSolution,
@@ -556,6 +613,7 @@ fn refine_surfaces(
             })
             .collect()
     };
+    let decisions = receiver_budget(sol, decisions, opts.min_area, epsilon);
     let split = decisions.iter().filter(|d| **d != Split::Keep).count();
     if split == 0 {
         return 0;
