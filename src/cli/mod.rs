@@ -53,6 +53,14 @@ pub struct Failure {
     pub message: String,
 }
 
+/// The rayon pool for `--threads` (all cores when `None` or 0).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))
+}
+
 impl Failure {
     /// Bad input or usage (exit 2).
     pub fn input(message: impl Into<String>) -> Failure {

@@ -239,10 +239,7 @@ pub fn run(a: RadiosityArgs) -> Result<(), Failure> {
         return super::radiosity_hierarchical::run(&a, &scene, &name, &output, &log_path, t_start);
     }
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))?;
+    let pool = super::thread_pool(a.threads)?;
     pool.install(|| -> Result<(), Failure> {
         let t0 = Instant::now();
         let mesh = RadiosityMesh::build(&scene, subdivision).map_err(|e| Failure::input(e.to_string()))?;

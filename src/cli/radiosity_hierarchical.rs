@@ -39,10 +39,7 @@ pub fn run(
             return Err(Failure::input(format!("--min-area must be positive, got {m}")));
         }
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))?;
+    let pool = super::thread_pool(a.threads)?;
     pool.install(|| -> Result<(), Failure> {
         let t0 = Instant::now();
         // The patches; their uniform subdivision is not used.

@@ -191,10 +191,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         )));
     }
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))?;
+    let pool = super::thread_pool(a.threads)?;
     let threads = pool.current_num_threads();
     let bar = Bar::new(options.bounds.height() as u64, a.quiet);
     let (film, stats) = pool.install(|| render::render(&scene, &options, &bar));

@@ -48,10 +48,7 @@ pub fn run(a: &RenderArgs, lit: LitMesh) -> Result<(), Failure> {
     if !matches!(ext.as_str(), "exr" | "png" | "pfm") {
         return Err(Failure::input(format!("{}: unknown output format (use .exr, .png or .pfm)", output.display())));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))?;
+    let pool = super::thread_pool(a.threads)?;
     let film = pool.install(|| {
         let (mesh, element) = lit.to_radiosity_mesh();
         let view = SolutionView::new(&mesh, &element, &lit.radiance);

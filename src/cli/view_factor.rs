@@ -79,10 +79,7 @@ pub fn run(a: ViewFactorArgs) -> Result<(), Failure> {
     }
     let subdivision = a.mesh.subdivision()?;
     let method = a.mesh.method()?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Failure::runtime(format!("cannot start threads: {e}")))?;
+    let pool = super::thread_pool(a.threads)?;
     let (areas, matrix, sums) = pool.install(|| -> Result<_, Failure> {
         let mesh = RadiosityMesh::build(&scene, subdivision).map_err(|e| Failure::input(e.to_string()))?;
         let ff = FormFactors::new(&mesh, method, a.mesh.seed);

@@ -339,11 +339,14 @@ pub(super) fn refine_cluster_link(
         return true;
     }
     let split = cluster_oracle(h, recv, src, radiance_of(b, bc, src).max_component(), epsilon);
-    let ends = |id: u32| -> Vec<u32> {
+    // A cluster's children, or a node itself.
+    let one = [recv, src];
+    let ends = |k: usize| -> &[u32] {
+        let id = one[k];
         if is_cluster(id) {
-            h.clusters.children_of(id).to_vec()
+            h.clusters.children_of(id)
         } else {
-            vec![id]
+            &one[k..k + 1]
         }
     };
     match split {
@@ -355,20 +358,20 @@ pub(super) fn refine_cluster_link(
             return false;
         }
         ClusterSplit::Both => {
-            let kids = ends(recv);
-            for &r in &kids {
-                for &s in &kids {
+            let kids = ends(0);
+            for &r in kids {
+                for &s in kids {
                     refine_cluster_link(ctx, b, bc, r, s, None, epsilon, out);
                 }
             }
         }
         ClusterSplit::Receiver => {
-            for r in ends(recv) {
+            for &r in ends(0) {
                 refine_cluster_link(ctx, b, bc, r, src, None, epsilon, out);
             }
         }
         ClusterSplit::Source => {
-            for s in ends(src) {
+            for &s in ends(1) {
                 refine_cluster_link(ctx, b, bc, recv, s, None, epsilon, out);
             }
         }
