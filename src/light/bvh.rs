@@ -115,41 +115,7 @@ impl LightBounds {
     /// Importance of these lights for a point `p` with surface normal `n`
     /// (zero `n`: a point not on a surface), pbrt-v4 `LightBounds::Importance`.
     pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
-        let pc = self.centroid();
-        let diag = self.hi - self.lo;
-        let d2 = p.distance_squared(pc).max(0.5 * diag.length());
-        if !(d2 > 0.0) {
-            return self.phi;
-        }
-        let wi = (p - pc).normalize_or_zero();
-        let mut cos_w = self.w.dot(wi);
-        if self.two_sided {
-            cos_w = cos_w.abs();
-        }
-        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
-        // Cone of directions the bounding sphere subtends from p.
-        let r2 = 0.25 * diag.length_squared();
-        let dc2 = p.distance_squared(pc);
-        let cos_b = if dc2 < r2 { -1.0 } else { safe_sqrt(1.0 - r2 / dc2) };
-        let sin_b = safe_sqrt(1.0 - cos_b * cos_b);
-        let sin_o = safe_sqrt(1.0 - self.cos_theta_o * self.cos_theta_o);
-        let cos_x = cos_sub_clamped(sin_w, cos_w, sin_o, self.cos_theta_o);
-        let sin_x = sin_sub_clamped(sin_w, cos_w, sin_o, self.cos_theta_o);
-        let cos_p = cos_sub_clamped(sin_x, cos_x, sin_b, cos_b);
-        if cos_p <= self.cos_theta_e {
-            return 0.0;
-        }
-        let mut imp = self.phi * cos_p / d2;
-        if n != Vec3::ZERO {
-            let cos_i = wi.dot(n).abs();
-            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
-            imp *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
-        }
-        if imp.is_finite() {
-            imp.max(0.0)
-        } else {
-            0.0
-        }
+        NodeImportance::new(self).importance(p, n)
     }
 
     /// pbrt-v4's split cost: power × orientation measure × box area, with a
@@ -169,9 +135,84 @@ impl LightBounds {
     }
 }
 
+/// The constants of [`LightBounds::importance`] that depend only on the
+/// bounds, computed once per node: sampling evaluates two nodes per tree
+/// level for every shading point, and these cost three square roots each.
+#[derive(Clone, Copy, Debug)]
+struct NodeImportance {
+    /// Centre of the position box.
+    pc: Vec3,
+    /// pbrt's lower bound of the squared distance, half the box diagonal.
+    d2_min: f32,
+    /// Squared radius of the bounding sphere.
+    r2: f32,
+    phi: f32,
+    w: Vec3,
+    cos_theta_o: f32,
+    sin_theta_o: f32,
+    cos_theta_e: f32,
+    two_sided: bool,
+}
+
+impl NodeImportance {
+    fn new(b: &LightBounds) -> NodeImportance {
+        let diag = b.hi - b.lo;
+        NodeImportance {
+            pc: b.centroid(),
+            d2_min: 0.5 * diag.length(),
+            r2: 0.25 * diag.length_squared(),
+            phi: b.phi,
+            w: b.w,
+            cos_theta_o: b.cos_theta_o,
+            sin_theta_o: safe_sqrt(1.0 - b.cos_theta_o * b.cos_theta_o),
+            cos_theta_e: b.cos_theta_e,
+            two_sided: b.two_sided,
+        }
+    }
+
+    /// [`LightBounds::importance`] (the same operations, so the same value).
+    #[inline]
+    fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let pc = self.pc;
+        let dc2 = p.distance_squared(pc);
+        let d2 = dc2.max(self.d2_min);
+        if !(d2 > 0.0) {
+            return self.phi;
+        }
+        let wi = (p - pc).normalize_or_zero();
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
+        // Cone of directions the bounding sphere subtends from p.
+        let cos_b = if dc2 < self.r2 { -1.0 } else { safe_sqrt(1.0 - self.r2 / dc2) };
+        let sin_b = safe_sqrt(1.0 - cos_b * cos_b);
+        let (cos_o, sin_o) = (self.cos_theta_o, self.sin_theta_o);
+        let cos_x = cos_sub_clamped(sin_w, cos_w, sin_o, cos_o);
+        let sin_x = sin_sub_clamped(sin_w, cos_w, sin_o, cos_o);
+        let cos_p = cos_sub_clamped(sin_x, cos_x, sin_b, cos_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut imp = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = wi.dot(n).abs();
+            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
+            imp *= cos_sub_clamped(sin_i, cos_i, sin_b, cos_b);
+        }
+        if imp.is_finite() {
+            imp.max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    bounds: LightBounds,
+    /// Importance constants of the node's bounds.
+    bounds: NodeImportance,
     /// Leaf: light index; interior: index of the second child (the first
     /// child directly follows the node).
     index: u32,
@@ -214,18 +255,18 @@ impl LightBvh {
         if items.len() == 1 {
             let i = items[0];
             let b = lights[i as usize];
-            self.nodes.push(Node { bounds: b, index: i, leaf: true });
+            self.nodes.push(Node { bounds: NodeImportance::new(&b), index: i, leaf: true });
             self.trails[i as usize] = trail;
             return b;
         }
-        self.nodes.push(Node { bounds: lights[items[0] as usize], index: 0, leaf: false });
+        self.nodes.push(Node { bounds: NodeImportance::new(&lights[items[0] as usize]), index: 0, leaf: false });
         let mid = split(lights, items, depth);
         let (a, b) = items.split_at_mut(mid);
         let ba = self.build_rec(lights, a, trail << 1, depth + 1);
         let second = self.nodes.len() as u32;
         let bb = self.build_rec(lights, b, (trail << 1) | 1, depth + 1);
         let bounds = ba.union(&bb);
-        self.nodes[at] = Node { bounds, index: second, leaf: false };
+        self.nodes[at] = Node { bounds: NodeImportance::new(&bounds), index: second, leaf: false };
         bounds
     }
 

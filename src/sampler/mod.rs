@@ -19,6 +19,44 @@ const SOBOL_MAX_SAMPLES: u32 = 1 << 16;
 /// Four-dimensional sets `sobol_burley` provides per seed.
 const SOBOL_SETS: u32 = sobol_burley::NUM_DIMENSION_SETS_4D;
 
+/// Sets whose unscrambled Sobol points come from [`SobolTable`] (dimensions
+/// below 128: the camera and the first 15 bounces); the others run
+/// `sobol_burley`'s bit loop.
+const TABLE_SETS: u32 = 32;
+
+/// Unscrambled Sobol points of the first [`TABLE_SETS`] sets by nibble of
+/// the (bit-reversed, 16-bit) sample index: `t[set][k][n]` is the point of
+/// the index whose only non-zero nibble is `n` at nibble `k`. Sobol points
+/// are XOR-linear in the index bits, so a point is the XOR of four entries:
+/// four loads instead of a data-dependent loop over the index bits, whose
+/// branch the processor cannot predict (32 KiB, built once).
+struct SobolTable {
+    t: Vec<[[sobol_burley::parts::Int4; 16]; 4]>,
+}
+
+impl SobolTable {
+    fn get() -> &'static SobolTable {
+        static TABLE: std::sync::OnceLock<SobolTable> = std::sync::OnceLock::new();
+        TABLE.get_or_init(|| SobolTable {
+            t: (0..TABLE_SETS)
+                .map(|set| {
+                    std::array::from_fn(|k| {
+                        std::array::from_fn(|n| sobol_burley::parts::sobol_int4_rev((n as u32) << (16 + 4 * k), set))
+                    })
+                })
+                .collect(),
+        })
+    }
+
+    /// `sobol_burley::parts::sobol_int4_rev(rev_index, set)` for `set < TABLE_SETS`.
+    #[inline(always)]
+    fn point(&self, rev_index: u32, set: u32) -> sobol_burley::parts::Int4 {
+        let t = &self.t[set as usize];
+        let nib = |k: usize| t[k][((rev_index >> (16 + 4 * k)) & 15) as usize];
+        (nib(0) ^ nib(1)) ^ (nib(2) ^ nib(3))
+    }
+}
+
 /// The random-number source of one camera sample.
 ///
 /// Values are drawn four dimensions at a time (`sobol_burley::sample_4d`
@@ -81,6 +119,10 @@ impl SampleStream {
     #[inline]
     fn fill(&mut self, set: u32) {
         self.buf = match self.kind {
+            SamplerKind::Sobol if set < TABLE_SETS => {
+                let sobol = SobolTable::get().point(self.shuffled_rev_index, set);
+                scramble_4d(sobol, set, self.sobol_seed)
+            }
             SamplerKind::Sobol if set < SOBOL_SETS => sobol_4d(self.shuffled_rev_index, set, self.sobol_seed),
             SamplerKind::Sobol => {
                 // Beyond the sets one seed offers, re-seed: a fresh, independent scramble.
@@ -137,8 +179,14 @@ fn sobol_shuffle(sample_index: u32, seed: u32) -> u32 {
 /// values (a test checks).
 #[inline]
 fn sobol_4d(shuffled_rev_index: u32, set: u32, seed: u32) -> [f32; 4] {
-    use sobol_burley::parts::{hash_int4, owen_scramble_int4_rev, sobol_int4_rev, Int4};
-    let sobol = sobol_int4_rev(shuffled_rev_index, set);
+    scramble_4d(sobol_burley::parts::sobol_int4_rev(shuffled_rev_index, set), set, seed)
+}
+
+/// The Owen scramble and float conversion of `sobol_burley::sample_4d`,
+/// applied to the unscrambled point `sobol` of set `set`.
+#[inline(always)]
+fn scramble_4d(sobol: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 4] {
+    use sobol_burley::parts::{hash_int4, owen_scramble_int4_rev, Int4};
     let s = seed.wrapping_mul(0x9c8f2d3b) ^ set;
     let scramble: Int4 = [s ^ 0x912f69ba, s ^ 0x174f18ab, s ^ 0x691e72ca, s ^ 0xb40cc1b8].into();
     owen_scramble_int4_rev(sobol, hash_int4(scramble)).reverse_bits().to_f32_norm()
@@ -192,6 +240,19 @@ mod tests {
                     let b = sobol_burley::sample_4d(index, set, seed);
                     assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "index {index} set {set} seed {seed}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_table_matches_the_bit_loop() {
+        let table = SobolTable::get();
+        for set in 0..TABLE_SETS {
+            for index in (0..SOBOL_MAX_SAMPLES).step_by(61).chain([0, 1, SOBOL_MAX_SAMPLES - 1]) {
+                let rev = index.reverse_bits();
+                let a: [u32; 4] = table.point(rev, set).into();
+                let b: [u32; 4] = sobol_burley::parts::sobol_int4_rev(rev, set).into();
+                assert_eq!(a, b, "index {index} set {set}");
             }
         }
     }
