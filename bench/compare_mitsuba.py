@@ -9,6 +9,17 @@ whole-process wall time (and, for Mitsuba, of the in-process render time:
 samples/s from the render time, and the relative MSE against Tungsten's
 reference (computed by `eclat compare`, the reference box-downsampled).
 
+Pixel filter (`--filter`, default `box`): Tungsten's reference is a 1024²
+render that `eclat compare` box-downsamples, so each 256² reference pixel is a
+box average. The scenes ask for a tent filter of radius 1 pixel, which blurs
+every edge of a 256² image relative to that: against the reference a tent
+image levels off at a relative MSE of about 0.025 at any spp (measured:
+0.0256 at 128 spp, against 0.0020 for a 0.5-pixel box filter), so the
+error column would measure the filter, not the renderer. By default both
+renderers therefore render copies of their scene files with a 0.5-pixel box
+filter (written to the temporary directory); `--filter scene` keeps the
+files' tent filter.
+
 Equal-time error: Eclat is rendered again with the spp that fits into each
 Mitsuba variant's median render time (spp scaled by the time ratio, at least
 1), and its relative MSE at that budget is measured, not extrapolated.
@@ -60,6 +71,23 @@ def run_mitsuba(python, variant, xml, res, spp, max_depth, threads, out):
     return wall, info["render"]
 
 
+def box_filter_copies(pbrt, xml, tmp):
+    """Copies of both scene files with a 0.5-pixel box pixel filter."""
+    src = open(pbrt).read()
+    start = src.index("PixelFilter")
+    end = src.index("Film", start)
+    out_pbrt = os.path.join(tmp, "scene-v4-box.pbrt")
+    with open(out_pbrt, "w") as f:
+        f.write(src[:start] + 'PixelFilter "box"\n    "float xradius" [ 0.5 ]\n    "float yradius" [ 0.5 ]\n' + src[end:])
+    src = open(xml).read()
+    if '<rfilter type="tent" />' not in src:
+        sys.exit(f"{xml}: expected a tent rfilter to replace")
+    out_xml = os.path.join(tmp, "scene_v3-box.xml")
+    with open(out_xml, "w") as f:
+        f.write(src.replace('<rfilter type="tent" />', '<rfilter type="box" />'))
+    return out_pbrt, out_xml
+
+
 def rel_mse(eclat, image, reference):
     r = subprocess.run([eclat, "compare", image, reference, "--json"], check=True, capture_output=True, text=True)
     return json.loads(r.stdout)
@@ -76,12 +104,16 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json", help="also write the results here")
+    ap.add_argument("--filter", choices=["box", "scene"], default="box",
+                    help="pixel filter: a 0.5-pixel box like the box-downsampled reference (default), or the scenes' own tent")
     a = ap.parse_args()
 
     pbrt = os.path.join(a.scenes, "scene-v4.pbrt")
     xml = os.path.join(a.scenes, "scene_v3.xml")
     ref = os.path.join(a.scenes, "TungstenRender.exr")
     tmp = tempfile.mkdtemp(prefix="eclat-vs-mitsuba-")
+    if a.filter == "box":
+        pbrt, xml = box_filter_copies(pbrt, xml, tmp)
     variants = ["scalar_rgb", "llvm_ad_rgb"]
     res, spp, md, th = a.resolution, a.spp, a.maxdepth, a.threads
     out = {"eclat": os.path.join(tmp, "eclat.exr")}
@@ -119,7 +151,8 @@ def main():
     samples = res * res * spp
     print()
     print(f"Cornell box {res}x{res}, {spp} spp, pbrt maxdepth {md} (Mitsuba max_depth {md + 1}), "
-          f"{th} threads, median of {a.rounds} alternating rounds")
+          f"{th} threads, median of {a.rounds} alternating rounds, "
+          f"{'0.5-pixel box filter' if a.filter == 'box' else 'tent filter of the scene files'}")
     print()
     print("| renderer | process time | render time | samples/s | Eclat time / this | rel. MSE vs Tungsten |")
     print("|---|---|---|---|---|---|")
