@@ -1,13 +1,15 @@
 //! # Eclat
 //!
 //! A physically based global-illumination renderer that solves the rendering
-//! equation `L = Le + R L` two ways: Monte-Carlo path tracing (unbiased) and,
-//! later, radiosity (diffuse, view-independent).
+//! equation `L = Le + R L` two ways: Monte-Carlo path tracing (unbiased) and
+//! radiosity (diffuse, view-independent).
 //!
 //! Data flows one way: [`scene::load`] parses a file into a plain
 //! [`scene::Scene`]; [`accel::Bvh`] and the integrators borrow it; the
 //! [`film::Film`] collects samples and [`image`] writes them out.
-#![forbid(unsafe_code)]
+// One audited `unsafe` block exists: the call of the render loop compiled
+// for x86-64-v3 after run-time feature detection (`render::Isa`).
+#![deny(unsafe_code)]
 // `!(x > 0.0)` is the idiom that also rejects NaN; we use it on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 

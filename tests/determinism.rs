@@ -34,6 +34,29 @@ fn bit_identical_across_thread_counts() {
     assert!(a.data != d.data, "the seed must change the image");
 }
 
+/// The render loop compiled for x86-64-v3 (run-time dispatched) and the
+/// portable one give bit-identical images, for the path tracer and BDPT.
+#[test]
+fn bit_identical_across_instruction_sets() {
+    use eclat::integrator::World;
+    use eclat::render::{render_world_isa, Isa};
+    let best = Isa::detect();
+    if best == Isa::Baseline {
+        eprintln!("only the baseline loop runs on this processor; nothing to compare");
+        return;
+    }
+    for kind in [eclat::scene::IntegratorKind::Path, eclat::scene::IntegratorKind::Bdpt] {
+        let mut scene = cornell(40, 8);
+        scene.integrator.kind = kind;
+        let world = World::new(&scene);
+        let opts = RenderOptions::full(&scene);
+        let (a, sa) = render_world_isa(&world, &opts, &NoProgress, Isa::Baseline);
+        let (b, sb) = render_world_isa(&world, &opts, &NoProgress, best);
+        assert_eq!((sa.isa, sb.isa), (Isa::Baseline, best));
+        assert!(a.resolve().data == b.resolve().data, "{kind:?}: images differ between instruction sets");
+    }
+}
+
 /// Bidirectional path tracing splats light paths into any pixel from any
 /// thread; the fixed-point splat buffer keeps the image bit-identical.
 #[test]

@@ -303,7 +303,7 @@ impl Bvh {
     }
 
     /// Closest hit with `t` in `(0, t_max)`.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         if self.prims.is_empty() {
             return None;
@@ -353,7 +353,7 @@ impl Bvh {
 
     /// True when any triangle is hit with `t` in `(0, t_max)`; returns at the
     /// first hit found.
-    #[inline]
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         if self.prims.is_empty() {
             return false;
@@ -409,21 +409,7 @@ impl Bvh {
         let mut best_t = t_max;
         let mut best: Option<(usize, f32, f32)> = None;
         let mut leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
-            let block = &self.blocks[c.index as usize];
-            let mut lanes = block.candidates::<K>(wr, c.count);
-            // Ascending lanes: the scalar test sees the triangles in slot order.
-            while lanes != 0 {
-                let j = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                let [v0, v1, v2] = block.tri(j);
-                if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
-                    let slot = block.first as usize + j;
-                    if accept(t, b1, b2, slot) {
-                        *best_t = t;
-                        *best = Some((slot, b1, b2));
-                    }
-                }
-            }
+            self.leaf_closest::<K, F>(wr, c, best_t, best, &mut accept)
         };
         if let Some(root) = self.root_leaf {
             leaf(root, &mut best_t, &mut best);
@@ -471,6 +457,56 @@ impl Bvh {
         }
     }
 
+    /// Closest-hit test of leaf `c`: narrows `best_t` / `best` to the
+    /// nearest accepted hit (always inlined into the traversal loop).
+    #[inline(always)]
+    fn leaf_closest<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
+        &self,
+        wr: &WatertightRay,
+        c: pair::ChildRef,
+        best_t: &mut f32,
+        best: &mut Option<(usize, f32, f32)>,
+        accept: &mut F,
+    ) {
+        let block = &self.blocks[c.index as usize];
+        let mut lanes = block.candidates::<K>(wr, c.count);
+        // Ascending lanes: the scalar test sees the triangles in slot order.
+        while lanes != 0 {
+            let j = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            let [v0, v1, v2] = block.tri(j);
+            if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
+                let slot = block.first as usize + j;
+                if accept(t, b1, b2, slot) {
+                    *best_t = t;
+                    *best = Some((slot, b1, b2));
+                }
+            }
+        }
+    }
+
+    /// Any-hit test of leaf `c` within `(0, t_max)` (always inlined).
+    #[inline(always)]
+    fn leaf_any<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
+        &self,
+        wr: &WatertightRay,
+        c: pair::ChildRef,
+        t_max: f32,
+        accept: &mut F,
+    ) -> bool {
+        let block = &self.blocks[c.index as usize];
+        let mut lanes = block.candidates::<K>(wr, c.count);
+        while lanes != 0 {
+            let j = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            let [v0, v1, v2] = block.tri(j);
+            if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.first as usize + j)) {
+                return true;
+            }
+        }
+        false
+    }
+
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
     fn any<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
@@ -480,20 +516,7 @@ impl Bvh {
         t_max: f32,
         mut accept: F,
     ) -> bool {
-        let mut leaf = |c: pair::ChildRef| {
-            let block = &self.blocks[c.index as usize];
-            let mut lanes = block.candidates::<K>(wr, c.count);
-            while lanes != 0 {
-                let j = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                let [v0, v1, v2] = block.tri(j);
-                if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.first as usize + j))
-                {
-                    return true;
-                }
-            }
-            false
-        };
+        let mut leaf = |c: pair::ChildRef| self.leaf_any::<K, F>(wr, c, t_max, &mut accept);
         if let Some(root) = self.root_leaf {
             return leaf(root);
         }

@@ -203,6 +203,7 @@ impl Filter {
     /// Box and triangle are sampled exactly, so their weight is the constant
     /// `∫ f`. The Gaussian uses a per-axis tabulated distribution and the
     /// weight `f / pdf` (it varies slightly around `∫ f`).
+    #[inline(always)]
     pub fn sample(&self, u: Vec2) -> FilterSample {
         let r = self.radius;
         match &self.kind {

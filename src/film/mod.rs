@@ -454,7 +454,7 @@ impl FilmRow<'_> {
     ///
     /// Panics if `x` is outside [`FilmRow::x_range`] or `layers` has the
     /// wrong length.
-    #[inline]
+    #[inline(always)]
     pub fn add_sample(&mut self, x: u32, weight: f32, radiance: Rgb, layers: &[Rgb]) {
         assert!(
             layers.is_empty() || layers.len() == self.layers,

@@ -230,7 +230,7 @@ pub fn intersect_triangle(ray: &Ray, t_max: f32, v0: Vec3, v1: Vec3, v2: Vec3) -
 /// `p`, as in pbrt-v4. This assumes `p` was computed by barycentric
 /// interpolation of the triangle's vertices (as the BVH's `b1`, `b2` allow),
 /// not as `o + t d` from a distant origin. A zero `ng` returns `p` unchanged.
-#[inline]
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
     let n = ng.normalize_or_zero();
     if n == Vec3::ZERO {
@@ -268,7 +268,7 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
 /// segment: `ray.d` spans the offset segment (not unit length) and
 /// `t_max <= 1` also leaves out the last offset distance before a surface
 /// end (`t_max = 1` for a point-light end).
-#[inline]
+#[inline(always)]
 pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
     let dist = offset_distance(p0.abs().max(p1.abs()));
     let (n0, n1) = (n0.normalize_or_zero(), n1.normalize_or_zero());

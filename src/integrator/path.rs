@@ -25,6 +25,20 @@ impl PathIntegrator {
     pub fn li(
         &self,
         world: &World,
+        ray: Ray,
+        stream: &mut SampleStream,
+        layers: &mut [Rgb],
+        rays: &mut RayCounts,
+    ) -> Rgb {
+        self.li_inline(world, ray, stream, layers, rays)
+    }
+
+    /// [`PathIntegrator::li`], always inlined: the render loop inlines it
+    /// into each of its instruction-set variants (`render::Isa`).
+    #[inline(always)]
+    pub(crate) fn li_inline(
+        &self,
+        world: &World,
         mut ray: Ray,
         stream: &mut SampleStream,
         layers: &mut [Rgb],

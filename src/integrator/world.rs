@@ -245,7 +245,7 @@ impl<'a> World<'a> {
     }
 
     /// Closest intersection along `ray` with `t` in `(0, t_max)`.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceHit> {
         if self.triangles_only {
             let (bvh, map) = self.top.opaque_triangles();
@@ -279,7 +279,7 @@ impl<'a> World<'a> {
     }
 
     /// True when something blocks `ray` within `(0, t_max)`.
-    #[inline]
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         if self.triangles_only {
             return self.top.opaque_triangles().0.occluded(ray, t_max);
@@ -420,7 +420,7 @@ impl<'a> World<'a> {
 
     /// Like [`World::occluded`], but surfaces with an `interface` material
     /// do not block (pbrt-v4 skips them for shadow rays too).
-    #[inline]
+    #[inline(always)]
     pub fn shadow_blocked(&self, ray: &Ray, t_max: f32) -> bool {
         if !self.has_interface {
             return self.occluded(ray, t_max);

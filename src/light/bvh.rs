@@ -171,7 +171,7 @@ impl NodeImportance {
     }
 
     /// [`LightBounds::importance`] (the same operations, so the same value).
-    #[inline]
+    #[inline(always)]
     fn importance(&self, p: Vec3, n: Vec3) -> f32 {
         let pc = self.pc;
         let dc2 = p.distance_squared(pc);
@@ -272,6 +272,7 @@ impl LightBvh {
 
     /// Chooses a light for point `p` (normal `n`, or zero) with `u`:
     /// `(light index, probability)`, or `None` if no light matters at `p`.
+    #[inline(always)]
     pub fn sample(&self, p: Vec3, n: Vec3, mut u: f32) -> Option<(u32, f32)> {
         let mut node = 0usize;
         let mut pmf = 1.0f32;

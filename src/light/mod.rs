@@ -410,7 +410,7 @@ impl LightSet {
     }
 
     /// Chooses a light for next-event estimation at `p_ref`: `(index, probability)`.
-    #[inline]
+    #[inline(always)]
     fn select(&self, p_ref: Vec3, u: f32) -> Option<(usize, f32)> {
         if !self.use_bvh {
             let i = self.cdf.partition_point(|&c| c <= u).min(self.len() - 1);
@@ -459,7 +459,7 @@ impl LightSet {
     }
 
     /// Chooses a light by power with `u_light` and a point on it with `u`.
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, p_ref: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
         if self.is_empty() {
             return None;

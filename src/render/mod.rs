@@ -5,7 +5,7 @@
 //! the same for any thread count, tiling or crop.
 
 use crate::camera::PerspectiveCamera;
-use crate::film::{Film, Filter, PixelBounds, SplatBuffer};
+use crate::film::{Film, FilmRow, Filter, PixelBounds, SplatBuffer};
 use crate::integrator::{BdptScratch, Integrator, PathIntegrator, RayCounts, SplatTarget, World};
 use crate::math::Vec2;
 use crate::sampler::SampleStream;
@@ -41,7 +41,7 @@ impl RenderOptions {
 }
 
 /// Counters of a finished render.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct RenderStats {
     /// Wall time of the sampling loop (BVH build excluded).
     pub render_time: Duration,
@@ -51,6 +51,8 @@ pub struct RenderStats {
     pub samples: u64,
     /// Rays traced (closest-hit + shadow).
     pub rays: u64,
+    /// Instruction set the sampling loop ran with.
+    pub isa: Isa,
 }
 
 impl RenderStats {
@@ -93,6 +95,19 @@ pub fn render(scene: &Scene, options: &RenderOptions, progress: &dyn Progress) -
 
 /// Renders with an already built [`World`] (reuse it across renders).
 pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progress) -> (Film, RenderStats) {
+    render_world_isa(world, options, progress, Isa::detect())
+}
+
+/// [`render_world`] with the sampling loop compiled for `isa`, which must be
+/// [`Isa::Baseline`] or what [`Isa::detect`] returned (anything else falls
+/// back to the baseline loop). For tests and benchmarks.
+pub fn render_world_isa(
+    world: &World,
+    options: &RenderOptions,
+    progress: &dyn Progress,
+    isa: Isa,
+) -> (Film, RenderStats) {
+    let isa = if isa == Isa::detect() { isa } else { Isa::Baseline };
     let scene = world.scene;
     let full = (scene.film.xresolution, scene.film.yresolution);
     let mut film = Film::new(full, options.bounds, neumann_layer_names(options.neumann_layers));
@@ -106,40 +121,22 @@ pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progr
         }
     }
     let splats = matches!(integrator, Integrator::Bdpt(_)).then(|| SplatBuffer::for_film(&film));
-    let kind = scene.sampler.kind;
-    let seed = scene.sampler.seed;
     let n_layers = options.neumann_layers as usize;
     let rays = AtomicU64::new(0);
+    let ctx = RowContext {
+        world,
+        camera: &camera,
+        filter: &filter,
+        integrator: &integrator,
+        splats: splats.as_ref(),
+        options,
+        full,
+        n_layers,
+        rays: &rays,
+    };
     let t0 = Instant::now();
-    film.par_rows_mut().for_each(|mut row| {
-        let y = row.y;
-        let mut counts = RayCounts::default();
-        let mut layers = vec![Rgb::ZERO; n_layers];
-        let mut scratch = BdptScratch::default();
-        let target = splats.as_ref().map(|splats| SplatTarget {
-            camera: &camera,
-            filter: &filter,
-            splats,
-            layers: n_layers > 0,
-        });
-        for x in row.x_range() {
-            let pixel = y as u64 * full.0 as u64 + x as u64;
-            for s in options.samples.clone() {
-                let mut stream = SampleStream::new(kind, seed, pixel, s);
-                let fs = filter.sample(stream.next_2d());
-                let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
-                let ray = camera.generate_ray(p_film);
-                layers.iter_mut().for_each(|c| *c = Rgb::ZERO);
-                let l = match (&integrator, &target) {
-                    (Integrator::Bdpt(b), Some(t)) => {
-                        b.li(world, t, ray, &mut stream, &mut layers, &mut counts, &mut scratch)
-                    }
-                    _ => integrator.li(world, ray, &mut stream, &mut layers, &mut counts),
-                };
-                row.add_sample(x, fs.weight, l, &layers);
-            }
-        }
-        rays.fetch_add(counts.total(), Ordering::Relaxed);
+    film.par_rows_mut().for_each(|row| {
+        isa.render_row(&ctx, row);
         progress.advance(1);
     });
     let samples = options.bounds.area() as u64 * (options.samples.end.saturating_sub(options.samples.start)) as u64;
@@ -150,5 +147,124 @@ pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progr
         splats.fold_into(&mut film, pixels / samples.max(1) as f64);
     }
     let render_time = t0.elapsed();
-    (film, RenderStats { render_time, build_time: Duration::ZERO, samples, rays: rays.load(Ordering::Relaxed) })
+    (film, RenderStats { render_time, build_time: Duration::ZERO, samples, rays: rays.load(Ordering::Relaxed), isa })
+}
+
+/// What every row of one render shares.
+struct RowContext<'a> {
+    world: &'a World<'a>,
+    camera: &'a PerspectiveCamera,
+    filter: &'a Filter,
+    integrator: &'a Integrator,
+    splats: Option<&'a SplatBuffer>,
+    options: &'a RenderOptions,
+    full: (u32, u32),
+    n_layers: usize,
+    rays: &'a AtomicU64,
+}
+
+/// Renders every sample of one film row. Inlined into each [`Isa`]
+/// variant, so the whole path-tracing loop is compiled once per
+/// instruction set.
+#[inline(always)]
+fn render_row(ctx: &RowContext, mut row: FilmRow) {
+    let (world, scene) = (ctx.world, ctx.world.scene);
+    let (kind, seed) = (scene.sampler.kind, scene.sampler.seed);
+    let y = row.y;
+    let mut counts = RayCounts::default();
+    let mut layers = vec![Rgb::ZERO; ctx.n_layers];
+    let mut scratch = BdptScratch::default();
+    let target = ctx.splats.map(|splats| SplatTarget {
+        camera: ctx.camera,
+        filter: ctx.filter,
+        splats,
+        layers: ctx.n_layers > 0,
+    });
+    for x in row.x_range() {
+        let pixel = y as u64 * ctx.full.0 as u64 + x as u64;
+        for s in ctx.options.samples.clone() {
+            let mut stream = SampleStream::new(kind, seed, pixel, s);
+            let fs = ctx.filter.sample(stream.next_2d());
+            let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
+            let ray = ctx.camera.generate_ray(p_film);
+            layers.iter_mut().for_each(|c| *c = Rgb::ZERO);
+            let l = match (ctx.integrator, &target) {
+                (Integrator::Bdpt(b), Some(t)) => {
+                    b.li(world, t, ray, &mut stream, &mut layers, &mut counts, &mut scratch)
+                }
+                (Integrator::Path(p), _) => p.li_inline(world, ray, &mut stream, &mut layers, &mut counts),
+                _ => ctx.integrator.li(world, ray, &mut stream, &mut layers, &mut counts),
+            };
+            row.add_sample(x, fs.weight, l, &layers);
+        }
+    }
+    ctx.rays.fetch_add(counts.total(), Ordering::Relaxed);
+}
+
+/// Instruction set the render loop runs with, detected once per render.
+///
+/// The portable build targets baseline x86-64 (SSE2). On a processor with
+/// the x86-64-v3 level (AVX2, FMA, BMI1/2, LZCNT, MOVBE: every x86 CPU since
+/// about 2015) the row loop runs in a copy compiled for it, which takes 17 %
+/// fewer instructions on the Cornell box. No fused multiply-adds are formed
+/// implicitly and IEEE operations round the same either way, so both give
+/// bit-identical images (a test checks). `ECLAT_ISA=baseline` forces the
+/// portable loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// Baseline code of the build target.
+    Baseline,
+    /// x86-64-v3 (AVX2, FMA, BMI1/2, LZCNT, MOVBE).
+    X86_64V3,
+}
+
+impl Isa {
+    /// Short name, as printed by `eclat render`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            Isa::X86_64V3 => "x86-64-v3",
+        }
+    }
+
+    /// The best variant this processor runs (respecting `ECLAT_ISA=baseline`).
+    pub fn detect() -> Isa {
+        if std::env::var("ECLAT_ISA").is_ok_and(|v| v == "baseline") {
+            return Isa::Baseline;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+                && std::arch::is_x86_feature_detected!("bmi1")
+                && std::arch::is_x86_feature_detected!("bmi2")
+                && std::arch::is_x86_feature_detected!("lzcnt")
+                && std::arch::is_x86_feature_detected!("movbe")
+                && std::arch::is_x86_feature_detected!("popcnt")
+            {
+                return Isa::X86_64V3;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// Renders one row with this instruction set.
+    #[allow(unsafe_code)]
+    fn render_row(self, ctx: &RowContext, row: FilmRow) {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `X86_64V3` is only produced by `detect`, after
+            // checking that the processor has every feature the variant
+            // is compiled with.
+            Isa::X86_64V3 => unsafe { render_row_x86_64_v3(ctx, row) },
+            _ => render_row(ctx, row),
+        }
+    }
+}
+
+/// [`render_row`] compiled for x86-64-v3.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+fn render_row_x86_64_v3(ctx: &RowContext, row: FilmRow) {
+    render_row(ctx, row)
 }

@@ -116,7 +116,7 @@ impl SampleStream {
     }
 
     /// Computes the four values of dimension set `set`.
-    #[inline]
+    #[inline(always)]
     fn fill(&mut self, set: u32) {
         self.buf = match self.kind {
             SamplerKind::Sobol if set < TABLE_SETS => {
@@ -141,7 +141,7 @@ impl SampleStream {
     }
 
     /// Next value in `[0, 1)`.
-    #[inline]
+    #[inline(always)]
     pub fn next_1d(&mut self) -> f32 {
         let d = self.dimension;
         self.dimension += 1;
@@ -153,7 +153,7 @@ impl SampleStream {
     }
 
     /// Next pair of values in `[0, 1)²`.
-    #[inline]
+    #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
         let x = self.next_1d();
         let y = self.next_1d();
