@@ -184,12 +184,18 @@ fn sobol_4d(shuffled_rev_index: u32, set: u32, seed: u32) -> [f32; 4] {
 
 /// The Owen scramble and float conversion of `sobol_burley::sample_4d`,
 /// applied to the unscrambled point `sobol` of set `set`.
+///
+/// Written lane by lane on plain `u32`s (the same operations as
+/// `sobol_burley`'s `Int4` path, so the same values): the compiler
+/// vectorises it for the instruction set it compiles for, where `Int4`
+/// fixes SSE2 at build time and emulates the 32-bit multiplies.
 #[inline(always)]
 fn scramble_4d(sobol: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 4] {
-    use sobol_burley::parts::{hash_int4, owen_scramble_int4_rev, Int4};
+    use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};
+    let sobol: [u32; 4] = sobol.into();
     let s = seed.wrapping_mul(0x9c8f2d3b) ^ set;
-    let scramble: Int4 = [s ^ 0x912f69ba, s ^ 0x174f18ab, s ^ 0x691e72ca, s ^ 0xb40cc1b8].into();
-    owen_scramble_int4_rev(sobol, hash_int4(scramble)).reverse_bits().to_f32_norm()
+    let lanes = [s ^ 0x912f69ba, s ^ 0x174f18ab, s ^ 0x691e72ca, s ^ 0xb40cc1b8];
+    std::array::from_fn(|k| u32_to_f32_norm(owen_scramble_rev(sobol[k], hash(lanes[k])).reverse_bits()))
 }
 
 /// A 64-bit finaliser (SplitMix64 / Stafford variant 13): a bijective hash.
