@@ -394,12 +394,18 @@ impl<'a> World<'a> {
     /// BSDF at a hit seen from direction `wo` (pointing away; a `mix`
     /// hashes it with the position to choose). [`Bsdf::Null`] for an
     /// `interface` surface, which the integrators pass through.
-    #[inline]
+    #[inline(always)]
     pub fn bsdf(&self, hit: &SurfaceHit, wo: Vec3) -> Bsdf {
-        let mut m = self.shapes[hit.shape as usize].material;
+        let m = self.shapes[hit.shape as usize].material;
         if let Some(Some(b)) = self.bsdfs.get(m) {
             return *b;
         }
+        self.bsdf_textured(m, hit, wo)
+    }
+
+    /// [`World::bsdf`] of a textured or mixed material `m`.
+    #[inline(never)]
+    fn bsdf_textured(&self, mut m: usize, hit: &SurfaceHit, wo: Vec3) -> Bsdf {
         let ctx = TexCtx { p: hit.p, uv: hit.uv };
         // Nested mixes: bounded, in case of a (rejected by loaders) cycle.
         for _ in 0..64 {

@@ -159,8 +159,20 @@ impl Bsdf {
     }
 
     /// `f(wo, wi)`; zero for Dirac lobes and for transmission.
-    #[inline]
+    ///
+    /// The Lambertian case is inlined into the callers (the render loop's
+    /// instruction-set variants); the other models are one call away.
+    #[inline(always)]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
+        if let Bsdf::Diffuse { reflectance } = *self {
+            return if wo.z > 0.0 && wi.z > 0.0 { reflectance * FRAC_1_PI } else { Rgb::ZERO };
+        }
+        self.eval_general(wo, wi)
+    }
+
+    /// [`Bsdf::eval`] for any model.
+    #[inline(never)]
+    fn eval_general(&self, wo: Vec3, wi: Vec3) -> Rgb {
         match *self {
             Bsdf::Diffuse { reflectance } => {
                 if wo.z > 0.0 && wi.z > 0.0 {
@@ -179,9 +191,19 @@ impl Bsdf {
         }
     }
 
-    /// Solid-angle pdf with which [`Bsdf::sample`] picks `wi` (0 for Dirac lobes).
-    #[inline]
+    /// Solid-angle pdf with which [`Bsdf::sample`] picks `wi` (0 for Dirac
+    /// lobes). Lambertian inline, as in [`Bsdf::eval`].
+    #[inline(always)]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if let Bsdf::Diffuse { .. } = *self {
+            return if wo.z > 0.0 && wi.z > 0.0 { cosine_hemisphere_pdf(wi.z) } else { 0.0 };
+        }
+        self.pdf_general(wo, wi)
+    }
+
+    /// [`Bsdf::pdf`] for any model.
+    #[inline(never)]
+    fn pdf_general(&self, wo: Vec3, wi: Vec3) -> f32 {
         match *self {
             Bsdf::Diffuse { .. } => {
                 if wo.z > 0.0 && wi.z > 0.0 {
@@ -201,9 +223,25 @@ impl Bsdf {
     }
 
     /// Samples an incident direction for outgoing `wo`, using `uc` to choose
-    /// a lobe and `u` in `[0,1)²` for the direction.
-    #[inline]
+    /// a lobe and `u` in `[0,1)²` for the direction. Lambertian inline, as
+    /// in [`Bsdf::eval`].
+    #[inline(always)]
     pub fn sample(&self, wo: Vec3, uc: f32, u: Vec2) -> Option<BsdfSample> {
+        if let Bsdf::Diffuse { reflectance } = *self {
+            if wo.z <= 0.0 {
+                return None;
+            }
+            let wi = cosine_hemisphere(u);
+            let pdf = cosine_hemisphere_pdf(wi.z);
+            // f cos / pdf = (R/π) cos / (cos/π) = R.
+            return (pdf > 0.0).then(|| BsdfSample::reflection(wi, reflectance, pdf, false));
+        }
+        self.sample_general(wo, uc, u)
+    }
+
+    /// [`Bsdf::sample`] for any model.
+    #[inline(never)]
+    fn sample_general(&self, wo: Vec3, uc: f32, u: Vec2) -> Option<BsdfSample> {
         match *self {
             Bsdf::Conductor(c) => return c.sample(wo, uc, u),
             Bsdf::Dielectric(d) => return d.sample(wo, uc, u),
