@@ -240,17 +240,13 @@ struct RayBoxes {
 impl RayBoxes {
     #[inline(always)]
     fn new(ray: &Ray) -> RayBoxes {
-        let inv = |d: f32| {
-            let i = 1.0 / d;
-            if i.is_finite() {
-                i
-            } else {
-                f32::MAX.copysign(d)
-            }
-        };
-        let d = ray.d;
+        // One vector division; zero components give infinities, replaced by
+        // ±f32::MAX with the direction's sign (so `0 * inf` cannot arise).
+        let d = ray.d.extend(1.0);
+        let inv = Vec4::ONE / d;
+        let inv = Vec4::select(inv.is_finite_mask(), inv, Vec4::splat(f32::MAX).copysign(d));
         let neg = (d.x < 0.0) as u32 | ((d.y < 0.0) as u32) << 1 | ((d.z < 0.0) as u32) << 2;
-        RayBoxes { o: ray.o.extend(0.0), inv_d: Vec4::new(inv(d.x), inv(d.y), inv(d.z), 0.0), neg }
+        RayBoxes { o: ray.o.extend(0.0), inv_d: inv.truncate().extend(0.0), neg }
     }
 }
 
@@ -426,7 +422,8 @@ impl Bvh {
             let mut next = u32::MAX;
             let mut next_t = f32::INFINITY;
             while mask != 0 {
-                let k = mask.trailing_zeros() as usize;
+                // `& 3`: the mask has four bits; lets the compiler drop bounds checks.
+                let k = mask.trailing_zeros() as usize & 3;
                 mask &= mask - 1;
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
@@ -472,7 +469,7 @@ impl Bvh {
         let mut lanes = block.candidates::<K>(wr, c.count);
         // Ascending lanes: the scalar test sees the triangles in slot order.
         while lanes != 0 {
-            let j = lanes.trailing_zeros() as usize;
+            let j = lanes.trailing_zeros() as usize & 3;
             lanes &= lanes - 1;
             let [v0, v1, v2] = block.tri(j);
             if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
@@ -497,7 +494,7 @@ impl Bvh {
         let block = &self.blocks[c.index as usize];
         let mut lanes = block.candidates::<K>(wr, c.count);
         while lanes != 0 {
-            let j = lanes.trailing_zeros() as usize;
+            let j = lanes.trailing_zeros() as usize & 3;
             lanes &= lanes - 1;
             let [v0, v1, v2] = block.tri(j);
             if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.first as usize + j)) {
@@ -528,7 +525,8 @@ impl Bvh {
             let (mut mask, _) = node.hits(&rb, t_max, SLAB_SCALE);
             let mut next = u32::MAX;
             while mask != 0 {
-                let k = mask.trailing_zeros() as usize;
+                // `& 3`: the mask has four bits; lets the compiler drop bounds checks.
+                let k = mask.trailing_zeros() as usize & 3;
                 mask &= mask - 1;
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
