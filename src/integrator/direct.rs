@@ -15,7 +15,9 @@ use crate::spectrum::Rgb;
 pub struct DirectIntegrator;
 
 impl DirectIntegrator {
-    /// Radiance along `ray`; see [`super::Integrator::li`].
+    /// Radiance along `ray`; see [`super::Integrator::li`]. Always inlined
+    /// (into the render loop's instruction-set variants).
+    #[inline(always)]
     pub fn li(
         &self,
         world: &World,

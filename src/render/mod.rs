@@ -164,8 +164,8 @@ struct RowContext<'a> {
 }
 
 /// Renders every sample of one film row. Inlined into each [`Isa`]
-/// variant, so the whole path-tracing loop is compiled once per
-/// instruction set.
+/// variant, so the whole path-tracing (and direct-lighting) loop is
+/// compiled once per instruction set; BDPT's subpath code stays baseline.
 #[inline(always)]
 fn render_row(ctx: &RowContext, mut row: FilmRow) {
     let (world, scene) = (ctx.world, ctx.world.scene);
@@ -193,6 +193,7 @@ fn render_row(ctx: &RowContext, mut row: FilmRow) {
                     b.li(world, t, ray, &mut stream, &mut layers, &mut counts, &mut scratch)
                 }
                 (Integrator::Path(p), _) => p.li_inline(world, ray, &mut stream, &mut layers, &mut counts),
+                (Integrator::Direct(d), _) => d.li(world, ray, &mut stream, &mut layers, &mut counts),
                 _ => ctx.integrator.li(world, ray, &mut stream, &mut layers, &mut counts),
             };
             row.add_sample(x, fs.weight, l, &layers);
