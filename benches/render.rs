@@ -2,7 +2,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use eclat::integrator::World;
-use eclat::render::{render_world, NoProgress, RenderOptions};
+use eclat::render::{render_world_isa, Isa, NoProgress, RenderOptions};
 use std::time::Duration;
 
 fn bench_render(c: &mut Criterion) {
@@ -16,7 +16,17 @@ fn bench_render(c: &mut Criterion) {
     let mut g = c.benchmark_group("render");
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     g.throughput(Throughput::Elements(128 * 128 * 8));
-    g.bench_function("cornell_128px_8spp_maxdepth7 (samples)", |b| b.iter(|| render_world(&world, &opts, &NoProgress)));
+    // The run-time dispatched loop (x86-64-v3 where the processor has it)
+    // and the portable one, so a regression in either shows.
+    let mut isas = vec![Isa::detect()];
+    if isas[0] != Isa::Baseline {
+        isas.push(Isa::Baseline);
+    }
+    for isa in isas {
+        g.bench_function(format!("cornell_128px_8spp_maxdepth7 {} (samples)", isa.name()), |b| {
+            b.iter(|| render_world_isa(&world, &opts, &NoProgress, isa))
+        });
+    }
     g.finish();
 }
 
