@@ -5,7 +5,7 @@ use super::{add_layer, RayCounts, World};
 use crate::geometry::intersect::{offset_ray_origin, spawn_ray_to};
 use crate::geometry::Ray;
 use crate::math::sampling::power_heuristic;
-use crate::math::Frame;
+use crate::math::{Frame, Vec2};
 use crate::sampler::{SampleStream, CAMERA_DIMENSIONS, DIMENSIONS_PER_BOUNCE};
 use crate::spectrum::Rgb;
 
@@ -115,13 +115,11 @@ impl PathIntegrator {
             let wo_local = frame.to_local(wo);
             // The frame faces the viewer; an interface seen from its back swaps sides.
             let bsdf = if inside { bsdf.flipped() } else { bsdf };
-            stream.set_dimension(CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE);
             // One 4D set for the two 2D decisions, the next for the 1D ones.
-            let u_light = stream.next_2d();
-            let u_bsdf = stream.next_2d();
-            let u_select = stream.next_1d();
-            let u_rr = stream.next_1d();
-            let u_lobe = stream.next_1d();
+            let d0 = CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE;
+            let [l0, l1, b0, b1] = stream.set_4d(d0);
+            let [u_select, u_rr, u_lobe, _] = stream.set_4d(d0 + 4);
+            let (u_light, u_bsdf) = (Vec2::new(l0, l1), Vec2::new(b0, b1));
 
             // Next-event estimation: sample a light, trace a shadow ray.
             if !bsdf.is_specular() {

@@ -152,6 +152,21 @@ impl SampleStream {
         self.buf[(d % 4) as usize]
     }
 
+    /// The four values of the set starting at dimension `d` (a multiple of
+    /// four), leaving the stream at `d + 4`: one set, without the
+    /// per-value bookkeeping of [`SampleStream::next_1d`]. The same values
+    /// as four `next_1d` calls from `d`.
+    #[inline(always)]
+    pub fn set_4d(&mut self, d: u32) -> [f32; 4] {
+        debug_assert_eq!(d % 4, 0);
+        let set = d / 4;
+        if set != self.buf_set {
+            self.fill(set);
+        }
+        self.dimension = d + 4;
+        self.buf
+    }
+
     /// Next pair of values in `[0, 1)²`.
     #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
@@ -259,6 +274,20 @@ mod tests {
                 let a: [u32; 4] = table.point(rev, set).into();
                 let b: [u32; 4] = sobol_burley::parts::sobol_int4_rev(rev, set).into();
                 assert_eq!(a, b, "index {index} set {set}");
+            }
+        }
+    }
+
+    #[test]
+    fn set_4d_matches_next_1d() {
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            for d in [0, 4, 8, 120, 128, 1024] {
+                let mut a = SampleStream::new(kind, 3, 77, 5);
+                let mut b = a;
+                b.set_dimension(d);
+                let one = [b.next_1d(), b.next_1d(), b.next_1d(), b.next_1d()];
+                assert_eq!(a.set_4d(d), one, "{kind:?} dimension {d}");
+                assert_eq!(a.dimension(), d + 4);
             }
         }
     }
