@@ -232,7 +232,7 @@ pub fn intersect_triangle(ray: &Ray, t_max: f32, v0: Vec3, v1: Vec3, v2: Vec3) -
 /// not as `o + t d` from a distant origin. A zero `ng` returns `p` unchanged.
 #[inline(always)]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
-    let n = ng.normalize_or_zero();
+    let n = unit_or_zero(ng);
     if n == Vec3::ZERO {
         return p;
     }
@@ -271,7 +271,7 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
 #[inline(always)]
 pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
     let dist = offset_distance(p0.abs().max(p1.abs()));
-    let (n0, n1) = (n0.normalize_or_zero(), n1.normalize_or_zero());
+    let (n0, n1) = (unit_or_zero(n0), unit_or_zero(n1));
     let s0 = if n0.dot(p1 - p0) < 0.0 { -n0 } else { n0 };
     let mut o = p0 + s0 * dist;
     let s1 = if n1.dot(o - p1) < 0.0 { -n1 } else { n1 };
@@ -293,6 +293,18 @@ pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
         0.0
     };
     (Ray::new(o, d), t_max)
+}
+
+/// `n.normalize_or_zero()`, skipping the square root and division when
+/// `|n|²` is exactly 1 (then the result is `n` itself, bit for bit): the
+/// normals passed in are usually normalised already.
+#[inline(always)]
+fn unit_or_zero(n: Vec3) -> Vec3 {
+    if n.length_squared() == 1.0 {
+        n
+    } else {
+        n.normalize_or_zero()
+    }
 }
 
 /// The distance [`offset_ray_origin`] moves `p` (before the final ulp
