@@ -166,8 +166,18 @@ fn bench_bvh(c: &mut Criterion) {
             })
         });
         g.finish();
-        let hit = rays.iter().filter(|r| bvh.intersect(r, f32::INFINITY).is_some()).count();
-        eprintln!("{name}: {:.1}% of the rays hit", 100.0 * hit as f64 / rays.len() as f64);
+        // Checksum of all closest hits (prim, t, barycentrics): equal
+        // checksums mean the tree change did not change any answer.
+        let (mut hit, mut sum) = (0usize, 0u64);
+        for r in rays {
+            if let Some(h) = bvh.intersect(r, f32::INFINITY) {
+                hit += 1;
+                for x in [h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()] {
+                    sum = (sum ^ x as u64).wrapping_mul(0x100_0000_01b3);
+                }
+            }
+        }
+        eprintln!("{name}: {:.1}% of the rays hit, hit checksum {sum:016x}", 100.0 * hit as f64 / rays.len() as f64);
     }
 }
 

@@ -15,11 +15,14 @@
 //! Boxes are SIMD `Vec4`s whose `w` lane is ignored (a reference keeps its
 //! triangle index in `lo.w`).
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use super::{decode, encode, Node, MAX_LEAF, STACK_SIZE};
 use crate::geometry::Aabb;
 use crate::math::{Vec3, Vec4};
+use glam::BVec4A;
 
 /// Buckets per axis for large nodes; small nodes use fewer, which is cheaper
 /// and loses little when there are few references.
@@ -108,9 +111,14 @@ impl Extent {
 
     #[inline(always)]
     fn add(&mut self, r: &Ref) {
+        self.add_with(r, r.centroid());
+    }
+    /// [`Extent::add`] with the centroid `c` of `r` already computed.
+    #[inline(always)]
+    fn add_with(&mut self, r: &Ref, c: Vec4) {
         self.bounds.min = self.bounds.min.min(r.lo);
         self.bounds.max = self.bounds.max.max(r.hi);
-        self.cbounds.grow(r.centroid());
+        self.cbounds.grow(c);
     }
     fn union(&self, o: &Extent) -> Extent {
         Extent { bounds: self.bounds.union(&o.bounds), cbounds: self.cbounds.union(&o.cbounds) }
@@ -140,19 +148,31 @@ impl Binner {
     /// `nb` buckets over the centroid bounds `cb`.
     fn new(cb: &Box4, nb: usize) -> Binner {
         let ext = cb.max - cb.min;
-        let s = |e: f32| if e > 0.0 && e.is_finite() { nb as f32 / e } else { 0.0 };
-        Binner { origin: cb.min, scale: Vec4::new(s(ext.x), s(ext.y), s(ext.z), 0.0), last: nb - 1 }
+        // `nb / e` where `e > 0` and finite, else 0 (and 0 in `w`).
+        let ok = ext.cmpgt(Vec4::ZERO) & ext.cmplt(Vec4::INFINITY) & BVec4A::new(true, true, true, false);
+        Binner { origin: cb.min, scale: Vec4::select(ok, Vec4::splat(nb as f32) / ext, Vec4::ZERO), last: nb - 1 }
     }
-    /// Buckets of centroid `c` on the three axes.
+    /// Buckets of centroid `c` on the three axes (the binner has `NB` buckets).
     #[inline(always)]
-    fn bins(&self, c: Vec4) -> [usize; 3] {
+    fn bins<const NB: usize>(&self, c: Vec4) -> [usize; 3] {
+        debug_assert!(self.last == NB - 1 && NB.is_power_of_two());
         let f = (c - self.origin) * self.scale;
-        // `as usize` saturates (negative and NaN give 0).
-        [(f.x as usize).min(self.last), (f.y as usize).min(self.last), (f.z as usize).min(self.last)]
+        // The same buckets as `bin` (`(f as usize).min(last)`), in SIMD: clamp
+        // to `[0, last]` (NaN gives 0: `max` returns its second operand),
+        // truncate, and read the integer off the mantissa of `2^23 + f`.
+        let f = f.max(Vec4::ZERO).min(Vec4::splat((NB - 1) as f32)).trunc() + Vec4::splat(8_388_608.0);
+        let i = |x: f32| x.to_bits() as usize & (NB - 1);
+        [i(f.x), i(f.y), i(f.z)]
     }
-    #[inline(always)]
-    fn bin(&self, c: Vec4, axis: usize) -> usize {
-        (((c[axis] - self.origin[axis]) * self.scale[axis]) as usize).min(self.last)
+    /// Predicate "bucket of `c` on `axis` is below `bin`" (`1 <= bin <=
+    /// last`) for [`partition`]: the same answer as comparing the bucket
+    /// index (`(f as usize).min(last)`, with `f` finite since centroids and
+    /// the scale of a split axis are), tested in SIMD on the float.
+    fn below(&self, axis: usize, bin: usize) -> impl Fn(Vec4) -> bool + '_ {
+        debug_assert!(bin >= 1 && bin <= self.last);
+        let limit = Vec4::splat(bin as f32);
+        let bit = 1 << axis;
+        move |c| ((c - self.origin) * self.scale).cmplt(limit).bitmask() & bit != 0
     }
     fn is_degenerate(&self) -> bool {
         self.scale == Vec4::ZERO
@@ -229,7 +249,7 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
         Split::Leaf => return,
         Split::Sah { axis, bin, nb } => {
             let binner = Binner::new(&ext.cbounds, nb);
-            let (mid, l, r) = partition(refs, |r| binner.bin(r.centroid(), axis) < bin);
+            let (mid, l, r) = partition(refs, binner.below(axis, bin));
             (axis, mid, l, r)
         }
         Split::Median { axis } => {
@@ -242,19 +262,7 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
     };
     let (left, right) = refs.split_at_mut(mid);
     let second = if n >= PAR_SPLIT {
-        let mut right_nodes = Vec::with_capacity(right.len() + right.len() / 4);
-        rayon::join(
-            || build_rec(left, first, depth + 1, lext, nodes),
-            || build_rec(right, first + mid, depth + 1, rext, &mut right_nodes),
-        );
-        let base = nodes.len();
-        nodes.extend(right_nodes.into_iter().map(|mut nd| {
-            if nd.count() == 0 {
-                nd.set_offset(nd.offset() + base as u32);
-            }
-            nd
-        }));
-        base
+        build_children_par(left, right, first, depth, (lext, rext), nodes)
     } else {
         build_rec(left, first, depth + 1, lext, nodes);
         let base = nodes.len();
@@ -262,6 +270,52 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
         base
     };
     nodes[me] = node(&ext.bounds, second, axis as u32);
+}
+
+/// Builds the two subtrees of a node in parallel (`rayon::join`); returns
+/// the index of the second child. The right subtree goes straight after the
+/// left one when it runs after it (always, on one thread), else (stolen by
+/// another thread) into its own vector that is appended afterwards: the
+/// same nodes either way.
+fn build_children_par(
+    left: &mut [Ref],
+    right: &mut [Ref],
+    first: usize,
+    depth: usize,
+    (lext, rext): (Extent, Extent),
+    nodes: &mut Vec<Node>,
+) -> usize {
+    let mid = left.len();
+    // `.0`: the end of the left subtree once it is built.
+    let shared = Mutex::new((None, nodes));
+    let ((), right_nodes) = rayon::join(
+        || {
+            let mut g = shared.lock().unwrap();
+            build_rec(left, first, depth + 1, lext, g.1);
+            g.0 = Some(g.1.len());
+        },
+        || {
+            if let Ok(mut g) = shared.try_lock() {
+                if g.0.is_some() {
+                    build_rec(right, first + mid, depth + 1, rext, g.1);
+                    return None;
+                }
+            }
+            let mut own = Vec::with_capacity(right.len() + right.len() / 4);
+            build_rec(right, first + mid, depth + 1, rext, &mut own);
+            Some(own)
+        },
+    );
+    let (left_end, nodes) = shared.into_inner().unwrap();
+    let Some(right_nodes) = right_nodes else { return left_end.unwrap() };
+    let base = nodes.len();
+    nodes.extend(right_nodes.into_iter().map(|mut nd| {
+        if nd.count() == 0 {
+            nd.set_offset(nd.offset() + base as u32);
+        }
+        nd
+    }));
+    base
 }
 
 /// Extent of `refs` (parallel for large slices; min/max merges are exact, so
@@ -291,73 +345,121 @@ impl<const NB: usize> Bins<NB> {
     fn new() -> Self {
         Bins { boxes: [[Box4::EMPTY; NB]; 3], counts: [[0; NB]; 3] }
     }
-    fn add(&mut self, refs: &[Ref], binner: &Binner) {
-        for r in refs {
-            let b = binner.bins(r.centroid());
-            for ((boxes, counts), &i) in self.boxes.iter_mut().zip(self.counts.iter_mut()).zip(b.iter()) {
-                boxes[i].min = boxes[i].min.min(r.lo);
-                boxes[i].max = boxes[i].max.max(r.hi);
-                counts[i] += 1;
-            }
+    #[inline(always)]
+    fn add_one(&mut self, r: &Ref, b: [usize; 3]) {
+        for (axis, &i) in b.iter().enumerate() {
+            let bx = &mut self.boxes[axis][i];
+            bx.min = bx.min.min(r.lo);
+            bx.max = bx.max.max(r.hi);
+            self.counts[axis][i] += 1;
         }
     }
-    fn merge(mut self, o: &Self) -> Self {
+    fn add(&mut self, refs: &[Ref], binner: &Binner) {
+        if refs.len() < 4 * NB {
+            for r in refs {
+                self.add_one(r, binner.bins::<NB>(r.centroid()));
+            }
+            return;
+        }
+        // Neighbouring references mostly fall into the same buckets; two
+        // bucket sets (merged exactly at the end) halve the chains of
+        // dependent updates.
+        let mut other = Self::new();
+        let mut pairs = refs.chunks_exact(2);
+        for p in &mut pairs {
+            let (a, b) = (&p[0], &p[1]);
+            let (ba, bb) = (binner.bins::<NB>(a.centroid()), binner.bins::<NB>(b.centroid()));
+            self.add_one(a, ba);
+            other.add_one(b, bb);
+        }
+        for r in pairs.remainder() {
+            self.add_one(r, binner.bins::<NB>(r.centroid()));
+        }
+        self.merge_from(&other);
+    }
+    fn merge_from(&mut self, o: &Self) {
         for axis in 0..3 {
             for i in 0..NB {
                 self.boxes[axis][i] = self.boxes[axis][i].union(&o.boxes[axis][i]);
                 self.counts[axis][i] += o.counts[axis][i];
             }
         }
-        self
     }
 }
 
 /// Best SAH bucket boundary over the three axes with `NB` buckets:
 /// `(area-weighted cost, axis, bin)`, or `None` when no boundary has
 /// references on both sides.
+///
+/// The sweep visits only the occupied buckets: the boundaries between two
+/// neighbouring occupied buckets all split the references the same way and
+/// have bit-identical costs (min/max unions are exact), so the first of them,
+/// which a sweep over all boundaries would keep, is the one reported.
 fn best_bucket_split<const NB: usize>(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)> {
-    let n = refs.len() as u32;
-    let bins = if refs.len() >= PAR_BIN {
-        refs.par_chunks(PAR_BIN)
+    // Filled in place (a `Bins` is kilobytes: moving it costs a memcpy).
+    let mut bins = Bins::<NB>::new();
+    if refs.len() >= PAR_BIN {
+        bins = refs
+            .par_chunks(PAR_BIN)
             .map(|c| {
                 let mut b = Bins::<NB>::new();
                 b.add(c, binner);
                 b
             })
-            .reduce(Bins::new, |a, b| a.merge(&b))
+            .reduce(Bins::new, |mut a, b| {
+                a.merge_from(&b);
+                a
+            });
     } else {
-        let mut b = Bins::<NB>::new();
-        b.add(refs, binner);
-        b
-    };
+        bins.add(refs, binner);
+    }
     let mut best: Option<(f32, usize, usize)> = None;
     for axis in 0..3 {
         if binner.scale[axis] == 0.0 {
             continue;
         }
         let (boxes, counts) = (&bins.boxes[axis], &bins.counts[axis]);
+        let mut occupied = [0usize; NB];
+        let mut k = 0;
+        for (i, &c) in counts.iter().enumerate() {
+            occupied[k] = i;
+            k += (c != 0) as usize;
+        }
+        let occupied = &occupied[..k];
         // Right-to-left sweep: cost contribution of the upper side at each boundary.
         let mut right_cost = [0.0f32; NB];
         let (mut rb, mut rn) = (Box4::EMPTY, 0u32);
-        for i in (1..NB).rev() {
+        for j in (1..k).rev() {
+            let i = occupied[j];
             rb = rb.union(&boxes[i]);
             rn += counts[i];
-            right_cost[i] = rb.half_area() * rn as f32;
+            right_cost[j] = rb.half_area() * rn as f32;
         }
         let (mut lb, mut ln) = (Box4::EMPTY, 0u32);
-        for i in 1..NB {
-            lb = lb.union(&boxes[i - 1]);
-            ln += counts[i - 1];
-            if ln == 0 || ln == n {
-                continue;
-            }
-            let cost = lb.half_area() * ln as f32 + right_cost[i];
+        for j in 1..k {
+            let i = occupied[j - 1];
+            lb = lb.union(&boxes[i]);
+            ln += counts[i];
+            let cost = lb.half_area() * ln as f32 + right_cost[j];
             if best.is_none_or(|(c, ..)| cost < c) {
-                best = Some((cost, axis, i));
+                best = Some((cost, axis, i + 1));
             }
         }
     }
     best
+}
+
+/// [`best_bucket_split`] for two references (8 buckets), without the
+/// buckets: any boundary between them gives the cost `A(first) + A(second)`
+/// (the same on every axis: `+` commutes), so the first axis on which they
+/// fall into different buckets wins, at the boundary above the lower one.
+fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)> {
+    let [a, b] = refs else { unreachable!("two references") };
+    let (ba, bb) = (binner.bins::<8>(a.centroid()), binner.bins::<8>(b.centroid()));
+    let axis = (0..3).find(|&k| ba[k] != bb[k])?;
+    let area = |r: &Ref| Box4 { min: r.lo, max: r.hi }.half_area();
+    let (lo, hi) = if ba[axis] < bb[axis] { (a, b) } else { (b, a) };
+    Some((area(lo) * 1.0 + area(hi) * 1.0, axis, ba[axis].min(bb[axis]) + 1))
 }
 
 /// `ceil(log2(n))`, the depth a median split needs to reach single references.
@@ -391,6 +493,7 @@ fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
         return fallback;
     }
     let best = match nb {
+        _ if n == 2 => best_pair_split(refs, &binner),
         8 => best_bucket_split::<8>(refs, &binner),
         16 => best_bucket_split::<16>(refs, &binner),
         _ => best_bucket_split::<BINS>(refs, &binner),
@@ -406,27 +509,39 @@ fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
     }
 }
 
-/// In-place partition (Hoare); returns the number of elements satisfying
-/// `pred` (moved to the front) and the extents of both sides, accumulated
-/// while partitioning so the children need no extra pass. Deterministic.
-fn partition(refs: &mut [Ref], pred: impl Fn(&Ref) -> bool) -> (usize, Extent, Extent) {
+/// In-place partition (Hoare) by a predicate on the centroid; returns the
+/// number of elements satisfying `pred` (moved to the front) and the extents
+/// of both sides, accumulated while partitioning so the children need no
+/// extra pass. Deterministic.
+fn partition(refs: &mut [Ref], pred: impl Fn(Vec4) -> bool) -> (usize, Extent, Extent) {
     let (mut left, mut right) = (Extent::EMPTY, Extent::EMPTY);
     let (mut i, mut j) = (0, refs.len());
     loop {
-        while i < j && pred(&refs[i]) {
-            left.add(&refs[i]);
+        // refs[i] goes right once the scan stops (ci its centroid).
+        let mut ci = Vec4::ZERO;
+        while i < j {
+            ci = refs[i].centroid();
+            if !pred(ci) {
+                break;
+            }
+            left.add_with(&refs[i], ci);
             i += 1;
         }
-        while i < j && !pred(&refs[j - 1]) {
-            right.add(&refs[j - 1]);
+        let mut cj = Vec4::ZERO;
+        while i < j {
+            cj = refs[j - 1].centroid();
+            if pred(cj) {
+                break;
+            }
+            right.add_with(&refs[j - 1], cj);
             j -= 1;
         }
         if i >= j {
             return (i, left, right);
         }
         // refs[i] goes right, refs[j - 1] goes left (distinct elements).
-        right.add(&refs[i]);
-        left.add(&refs[j - 1]);
+        right.add_with(&refs[i], ci);
+        left.add_with(&refs[j - 1], cj);
         refs.swap(i, j - 1);
         i += 1;
         j -= 1;

@@ -267,13 +267,14 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let (nodes, prims, bounds) = build::build(triangles);
+        #[cfg(test)]
         let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
         let (mut wide, root) = wide::collapse(&nodes);
         // Leaf children point at their triangle block instead of the first slot.
         let mut blocks = Vec::with_capacity(nodes.len() / 2 + 1);
         let mut to_block = |first: u32, count: usize| {
             let f = first as usize;
-            blocks.push(tri4::TriBlock::new(&tris[f..f + count], first));
+            blocks.push(tri4::TriBlock::new(prims[f..f + count].iter().map(|&i| &triangles[i as usize]), first));
             (blocks.len() - 1) as u32
         };
         let root_leaf = root.map(|(first, count)| pair::ChildRef {

@@ -24,10 +24,9 @@ pub(crate) struct TriBlock {
 impl TriBlock {
     /// Block of `tris` (at most four), whose first triangle is slot `first`.
     /// Unused lanes hold zeros; callers mask them out by the leaf's count.
-    pub fn new(tris: &[[Vec3; 3]], first: u32) -> TriBlock {
-        debug_assert!(tris.len() <= 4);
+    pub fn new<'a>(tris: impl IntoIterator<Item = &'a [Vec3; 3]>, first: u32) -> TriBlock {
         let mut v = [[Vec4::ZERO; 3]; 3];
-        for (j, t) in tris.iter().enumerate() {
+        for (j, t) in tris.into_iter().take(4).enumerate() {
             for (k, vk) in v.iter_mut().enumerate() {
                 for (a, c) in vk.iter_mut().enumerate() {
                     c[j] = t[k][a];

@@ -81,20 +81,28 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
     let mut stack = vec![(0usize, 0usize)];
     while let Some((b, slot)) = stack.pop() {
         let n = &nodes[b];
-        let mut kids: Vec<usize> = vec![b + 1, n.offset() as usize];
-        while kids.len() < WIDTH {
-            // Open the interior child with the largest area.
-            let best = kids
-                .iter()
-                .enumerate()
-                .filter(|(_, &c)| nodes[c].count() == 0)
-                .max_by(|a, b| area(&nodes[*a.1]).total_cmp(&area(&nodes[*b.1])))
-                .map(|(k, _)| k);
-            let Some(k) = best else { break };
+        let mut kids = [b + 1, n.offset() as usize, 0, 0];
+        let mut len = 2;
+        while len < WIDTH {
+            // Open the interior child with the largest area (the last of
+            // equal ones, as `Iterator::max_by` picks).
+            let mut best: Option<(usize, f32)> = None;
+            for (k, &c) in kids[..len].iter().enumerate() {
+                if nodes[c].count() == 0 {
+                    let a = area(&nodes[c]);
+                    if best.is_none_or(|(_, ba)| a.total_cmp(&ba).is_ge()) {
+                        best = Some((k, a));
+                    }
+                }
+            }
+            let Some((k, _)) = best else { break };
             let c = kids[k];
+            kids.copy_within(k + 1..len, k + 2);
             kids[k] = c + 1;
-            kids.insert(k + 1, nodes[c].offset() as usize);
+            kids[k + 1] = nodes[c].offset() as usize;
+            len += 1;
         }
+        let kids = &kids[..len];
         let mut w = WideNode::default();
         let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
         for (k, &c) in kids.iter().enumerate() {
