@@ -10,9 +10,9 @@
 //! * **Layout**: the build produces 32-byte binary nodes (bounds, offset,
 //!   count/axis) in depth-first order; traversal uses a 4-wide tree
 //!   collapsed from them (`wide.rs`: four child boxes per 128-byte node,
-//!   tested in one SIMD pass) whose leaves are blocks of up to four
-//!   triangles in SIMD layout (`tri4.rs`), next to a `u32` map back to the
-//!   caller's triangle index.
+//!   tested in one SIMD pass) whose leaves are lanes of blocks of four
+//!   triangles in SIMD layout (`tri4.rs`; small leaves share a block, and
+//!   each lane keeps the caller's triangle index).
 //! * **Traversal**: iterative with a small inline stack (no allocation for
 //!   any tree the SAH builder makes in practice), nearest
 //!   interior child first (the others are pushed with their entry distance
@@ -212,18 +212,31 @@ pub struct Bvh {
     /// Number of binary nodes the builder produced.
     binary_nodes: usize,
     /// The whole tree when it is a single leaf.
-    root_leaf: Option<pair::ChildRef>,
+    root_leaf: Option<LeafRef>,
     /// Triangle vertices in leaf order (kept for the structural tests only;
     /// traversal uses `blocks`).
     #[cfg(test)]
     tris: Vec<[Vec3; 3]>,
-    /// The triangles of each leaf in SIMD layout; leaf children of `wide`
-    /// (and `root_leaf`) index this array.
+    /// The triangles of the leaves in SIMD layout, several small leaves
+    /// sharing a block; leaf children of `wide` (and `root_leaf`) name a
+    /// block and their lanes in it.
     blocks: Vec<tri4::TriBlock>,
-    /// For each entry of `tris`, the caller's triangle index.
+    /// For each entry of `tris`, the caller's triangle index (kept for the
+    /// structural tests only; the blocks hold the indices of their lanes).
+    #[cfg(test)]
     prims: Vec<u32>,
+    /// Number of triangles stored.
+    len: usize,
     /// Exact bounds of all (valid) triangles.
     bounds: Aabb,
+}
+
+/// A leaf of the traversal tree: a triangle block and the bit mask of the
+/// leaf's lanes in it (in slot order: ascending lanes are ascending slots).
+#[derive(Clone, Copy, Debug)]
+struct LeafRef {
+    block: u32,
+    mask: u32,
 }
 
 /// Per-ray data for the slab test.
@@ -270,25 +283,22 @@ impl Bvh {
         #[cfg(test)]
         let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
         let (mut wide, root) = wide::collapse(&nodes);
-        // Leaf children point at their triangle block instead of the first slot.
-        let mut blocks = Vec::with_capacity(nodes.len() / 2 + 1);
-        let mut to_block = |first: u32, count: usize| {
-            let f = first as usize;
-            blocks.push(tri4::TriBlock::new(prims[f..f + count].iter().map(|&i| &triangles[i as usize]), first));
-            (blocks.len() - 1) as u32
-        };
-        let root_leaf = root.map(|(first, count)| pair::ChildRef {
-            index: to_block(first, count as usize),
-            count: count as u16,
-            axis: 0,
+        // Leaf children point at their triangle block and lanes instead of
+        // the first slot.
+        let mut packer = tri4::Packer::new(triangles, &prims, nodes.len() / 3 + 1);
+        let root_leaf = root.map(|(first, count)| {
+            let (block, mask) = packer.place(first, count as usize);
+            LeafRef { block, mask }
         });
         for w in &mut wide {
             for k in 0..wide::WIDTH {
                 if w.count[k] > 0 {
-                    w.index[k] = to_block(w.index[k], w.count[k] as usize);
+                    let (block, mask) = packer.place(w.index[k], w.count[k] as usize);
+                    (w.index[k], w.count[k]) = (block, mask as u8);
                 }
             }
         }
+        let blocks = packer.finish();
         Bvh {
             binary_nodes: nodes.len(),
             #[cfg(test)]
@@ -298,6 +308,8 @@ impl Bvh {
             #[cfg(test)]
             tris,
             blocks,
+            len: prims.len(),
+            #[cfg(test)]
             prims,
             bounds,
         }
@@ -306,11 +318,11 @@ impl Bvh {
     /// Closest hit with `t` in `(0, t_max)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        if self.prims.is_empty() {
+        if self.len == 0 {
             return None;
         }
         let wr = WatertightRay::new(ray);
-        let all = |_: f32, _: f32, _: f32, _: usize| true;
+        let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
             0 => self.closest::<0, _>(&wr, ray, t_max, all),
             1 => self.closest::<1, _>(&wr, ray, t_max, all),
@@ -324,10 +336,10 @@ impl Bvh {
     /// Slower than [`Bvh::intersect`]; use it only for non-opaque geometry.
     #[inline]
     pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
-        if self.prims.is_empty() {
+        if self.len == 0 {
             return None;
         }
-        let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
+        let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
         match wr.kz {
             0 => self.closest::<0, _>(&wr, ray, t_max, accept),
@@ -340,10 +352,10 @@ impl Bvh {
     /// `accept` (see [`Bvh::intersect_filtered`]).
     #[inline]
     pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> bool {
-        if self.prims.is_empty() {
+        if self.len == 0 {
             return false;
         }
-        let accept = |t, b1, b2, slot: usize| accept(&Hit { t, b1, b2, prim: self.prims[slot] });
+        let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
         match wr.kz {
             0 => self.any::<0, _>(&wr, ray, t_max, accept),
@@ -356,11 +368,11 @@ impl Bvh {
     /// first hit found.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.prims.is_empty() {
+        if self.len == 0 {
             return false;
         }
         let wr = WatertightRay::new(ray);
-        let all = |_: f32, _: f32, _: f32, _: usize| true;
+        let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
             0 => self.any::<0, _>(&wr, ray, t_max, all),
             1 => self.any::<1, _>(&wr, ray, t_max, all),
@@ -378,28 +390,28 @@ impl Bvh {
         self.binary_nodes
     }
 
-    /// Bytes held by the BVH: nodes, triangle blocks and the index map.
+    /// Bytes held by the BVH: nodes and triangle blocks (which hold the
+    /// triangles' indices too).
     pub fn memory_bytes(&self) -> usize {
         self.wide.len() * std::mem::size_of::<wide::WideNode>()
             + self.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
-            + self.prims.len() * std::mem::size_of::<u32>()
     }
 
     /// Number of triangles stored (input triangles minus skipped non-finite ones).
     pub fn len(&self) -> usize {
-        self.prims.len()
+        self.len
     }
 
     /// True when the BVH holds no triangle.
     pub fn is_empty(&self) -> bool {
-        self.prims.is_empty()
+        self.len == 0
     }
 
     /// Closest-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    /// `accept(t, b1, b2, slot)` filters candidate hits (`slot` indexes the
-    /// leaf-ordered triangle arrays); a constant `true` compiles away.
-    fn closest<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
+    /// `accept(t, b1, b2, prim)` filters candidate hits; a constant `true`
+    /// compiles away.
+    fn closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -408,27 +420,27 @@ impl Bvh {
     ) -> Option<Hit> {
         let rb = RayBoxes::new(ray);
         let mut best_t = t_max;
-        let mut best: Option<(usize, f32, f32)> = None;
-        let mut leaf = |c: pair::ChildRef, best_t: &mut f32, best: &mut Option<(usize, f32, f32)>| {
-            let block = &self.blocks[c.index as usize];
-            let mut lanes = block.candidates::<K>(wr, c.count);
+        let mut best: Option<(u32, f32, f32)> = None;
+        let mut leaf = |c: LeafRef, best_t: &mut f32, best: &mut Option<(u32, f32, f32)>| {
+            let block = &self.blocks[c.block as usize];
+            let mut lanes = block.candidates::<K>(wr, c.mask);
             // Ascending lanes: the scalar test sees the triangles in slot order.
             while lanes != 0 {
                 let j = lanes.trailing_zeros() as usize;
                 lanes &= lanes - 1;
                 let [v0, v1, v2] = block.tri(j);
                 if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
-                    let slot = block.first as usize + j;
-                    if accept(t, b1, b2, slot) {
+                    let prim = block.prim[j];
+                    if accept(t, b1, b2, prim) {
                         *best_t = t;
-                        *best = Some((slot, b1, b2));
+                        *best = Some((prim, b1, b2));
                     }
                 }
             }
         };
         if let Some(root) = self.root_leaf {
             leaf(root, &mut best_t, &mut best);
-            return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
+            return best.map(|(prim, b1, b2)| Hit { t: best_t, b1, b2, prim });
         }
         let mut stack = TraversalStack::<(u32, f32)>::new();
         let mut idx = 0usize;
@@ -445,7 +457,7 @@ impl Bvh {
                 mask &= mask - 1;
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
-                    leaf(pair::ChildRef { index, count: count as u16, axis: 0 }, &mut best_t, &mut best);
+                    leaf(LeafRef { block: index, mask: count as u32 }, &mut best_t, &mut best);
                 } else if next == u32::MAX {
                     (next, next_t) = (index, near[k]);
                 } else if near[k] < next_t {
@@ -462,7 +474,7 @@ impl Bvh {
             // Pop, skipping nodes that start beyond the closest hit so far.
             loop {
                 let Some((n, t_near)) = stack.pop() else {
-                    return best.map(|(i, b1, b2)| Hit { t: best_t, b1, b2, prim: self.prims[i] });
+                    return best.map(|(prim, b1, b2)| Hit { t: best_t, b1, b2, prim });
                 };
                 if t_near <= best_t * SLAB_SCALE {
                     idx = n as usize;
@@ -474,22 +486,21 @@ impl Bvh {
 
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn any<const K: usize, F: FnMut(f32, f32, f32, usize) -> bool>(
+    fn any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
         t_max: f32,
         mut accept: F,
     ) -> bool {
-        let mut leaf = |c: pair::ChildRef| {
-            let block = &self.blocks[c.index as usize];
-            let mut lanes = block.candidates::<K>(wr, c.count);
+        let mut leaf = |c: LeafRef| {
+            let block = &self.blocks[c.block as usize];
+            let mut lanes = block.candidates::<K>(wr, c.mask);
             while lanes != 0 {
                 let j = lanes.trailing_zeros() as usize;
                 lanes &= lanes - 1;
                 let [v0, v1, v2] = block.tri(j);
-                if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.first as usize + j))
-                {
+                if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.prim[j])) {
                     return true;
                 }
             }
@@ -510,7 +521,7 @@ impl Bvh {
                 mask &= mask - 1;
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
-                    if leaf(pair::ChildRef { index, count: count as u16, axis: 0 }) {
+                    if leaf(LeafRef { block: index, mask: count as u32 }) {
                         return true;
                     }
                 } else if next == u32::MAX {

@@ -1,5 +1,6 @@
-//! Leaf triangles in SIMD layout: the (at most [`super::MAX_LEAF`] = 4)
-//! triangles of a leaf as one block, one triangle per lane.
+//! Leaf triangles in SIMD layout: blocks of four lanes, one triangle per
+//! lane, each leaf (at most [`super::MAX_LEAF`] = 4 triangles) in
+//! consecutive lanes of one block; small leaves share blocks.
 //!
 //! Traversal first runs the edge-function part of the watertight test on all
 //! four lanes at once ([`WatertightRay::candidates4`]), which rejects most
@@ -15,25 +16,26 @@ use crate::math::{Vec3, Vec4};
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
 pub(crate) struct TriBlock {
-    /// `v[k][a]`: coordinate `a` of vertex `k`; lane `j` is triangle slot `first + j`.
+    /// `v[k][a]`: coordinate `a` of vertex `k`; lane `j` is one triangle.
     pub v: [[Vec4; 3]; 3],
-    /// Slot (index into the BVH's leaf-ordered arrays) of lane 0.
-    pub first: u32,
+    /// The caller's triangle index of each lane.
+    pub prim: [u32; 4],
 }
 
+const _: () = assert!(std::mem::size_of::<TriBlock>() == 160);
+
 impl TriBlock {
-    /// Block of `tris` (at most four), whose first triangle is slot `first`.
-    /// Unused lanes hold zeros; callers mask them out by the leaf's count.
-    pub fn new<'a>(tris: impl IntoIterator<Item = &'a [Vec3; 3]>, first: u32) -> TriBlock {
-        let mut v = [[Vec4::ZERO; 3]; 3];
-        for (j, t) in tris.into_iter().take(4).enumerate() {
-            for (k, vk) in v.iter_mut().enumerate() {
-                for (a, c) in vk.iter_mut().enumerate() {
-                    c[j] = t[k][a];
-                }
+    /// Unused lanes hold zeros; callers mask them out by the leaf's lanes.
+    const EMPTY: TriBlock = TriBlock { v: [[Vec4::ZERO; 3]; 3], prim: [0; 4] };
+
+    /// Stores triangle `t` (the caller's index `prim`) in lane `j`.
+    fn set(&mut self, j: usize, t: &[Vec3; 3], prim: u32) {
+        for (k, vk) in self.v.iter_mut().enumerate() {
+            for (a, c) in vk.iter_mut().enumerate() {
+                c[j] = t[k][a];
             }
         }
-        TriBlock { v, first }
+        self.prim[j] = prim;
     }
 
     /// The vertices of lane `j`.
@@ -43,10 +45,58 @@ impl TriBlock {
         [0, 1, 2].map(|k| Vec3::new(v[k][0][j], v[k][1][j], v[k][2][j]))
     }
 
-    /// Bit mask of the lanes among the first `count` that `wr` may hit: the
-    /// others certainly miss.
+    /// Bit mask of the lanes among `mask` that `wr` may hit: the others
+    /// certainly miss.
     #[inline(always)]
-    pub fn candidates<const K: usize>(&self, wr: &WatertightRay, count: u16) -> u32 {
-        wr.candidates4::<K>(&self.v) & ((1u32 << count) - 1)
+    pub fn candidates<const K: usize>(&self, wr: &WatertightRay, mask: u32) -> u32 {
+        wr.candidates4::<K>(&self.v) & mask
+    }
+}
+
+/// Packs leaves of one to four triangles into blocks, several small leaves
+/// sharing one block (a leaf takes consecutive lanes of one block).
+///
+/// Best fit among the most recent open block of each free-lane count, so
+/// leaves placed one after the other (siblings) mostly share blocks.
+pub(crate) struct Packer<'a> {
+    triangles: &'a [[Vec3; 3]],
+    prims: &'a [u32],
+    blocks: Vec<TriBlock>,
+    /// `open[f]`: a block with `f` free lanes (the last ones).
+    open: [Option<u32>; 4],
+}
+
+impl<'a> Packer<'a> {
+    /// Packer over the caller's `triangles`, with leaf slots mapped to them
+    /// by `prims`; `capacity` is a guess of the block count.
+    pub fn new(triangles: &'a [[Vec3; 3]], prims: &'a [u32], capacity: usize) -> Packer<'a> {
+        Packer { triangles, prims, blocks: Vec::with_capacity(capacity), open: [None; 4] }
+    }
+
+    /// Places the leaf of slots `first..first + count` (`1 <= count <= 4`);
+    /// returns its block and lane mask.
+    pub fn place(&mut self, first: u32, count: usize) -> (u32, u32) {
+        debug_assert!((1..=4).contains(&count));
+        let found = (count..4).find_map(|f| self.open[f].take().map(|b| (b, f)));
+        let (b, free) = found.unwrap_or_else(|| {
+            self.blocks.push(TriBlock::EMPTY);
+            ((self.blocks.len() - 1) as u32, 4)
+        });
+        let lane0 = 4 - free;
+        let block = &mut self.blocks[b as usize];
+        for j in 0..count {
+            let prim = self.prims[first as usize + j];
+            block.set(lane0 + j, &self.triangles[prim as usize], prim);
+        }
+        if free > count {
+            self.open[free - count] = Some(b);
+        }
+        (b, ((1u32 << count) - 1) << lane0)
+    }
+
+    /// The blocks.
+    pub fn finish(mut self) -> Vec<TriBlock> {
+        self.blocks.shrink_to_fit();
+        self.blocks
     }
 }

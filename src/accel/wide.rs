@@ -24,9 +24,11 @@ pub(crate) struct WideNode {
     lo: [Vec4; 3],
     /// Upper corners.
     hi: [Vec4; 3],
-    /// Interior: wide-node index. Leaf: payload (triangle block or first triangle).
+    /// Interior: wide-node index. Leaf: payload ([`collapse`]: the first
+    /// triangle slot; the BVH then stores the triangle block).
     pub index: [u32; WIDTH],
-    /// 0 for an interior child, else the leaf's triangle count.
+    /// 0 for an interior child, else the leaf's triangle count
+    /// ([`collapse`]; the BVH then stores the leaf's lane mask in its block).
     pub count: [u8; WIDTH],
     /// Bit `k` set when child `k` exists.
     valid: u32,
