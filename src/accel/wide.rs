@@ -8,13 +8,28 @@
 //! about ten binary pair nodes.
 //!
 //! The collapse repeatedly opens the interior child with the largest surface
-//! area until a node has four children (or only leaves are left).
+//! area until a node has four children (or only leaves are left); small
+//! coherent subtrees (at most four triangles) become single leaves.
 
 use super::{Node, RayBoxes};
 use crate::math::Vec4;
 
 /// Number of children of a wide node.
 pub(crate) const WIDTH: usize = 4;
+
+/// Subtrees of at most this many triangles become one leaf (one block test
+/// instead of a node test and a block test per leaf) when they are coherent
+/// (see [`MERGE_AREA_RATIO`]).
+const MERGE_LEAF: usize = super::MAX_LEAF;
+
+/// A small subtree is merged into one leaf only when the areas of its leaf
+/// boxes add up to at least this fraction of its own box's area: pieces of
+/// one surface (a mesh patch, whose halves' areas add up to more than the
+/// whole), not walls at an angle, whose merged box a ray enters for
+/// triangles behind it or beyond its hit. On the 1M sphere all merge (72.2
+/// -> 64.7 bytes/triangle, -2 % closest-hit instructions); on the Cornell box
+/// render some merges at 0.5 cost +10 % instructions, none at 0.8.
+const MERGE_AREA_RATIO: f32 = 0.8;
 
 /// A 4-wide node: per-axis child boxes, child references and a child mask.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,8 +90,36 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
     if nodes.is_empty() {
         return (Vec::new(), None);
     }
-    if nodes[0].count() > 0 {
-        return (Vec::new(), Some((nodes[0].offset(), nodes[0].count() as u32)));
+    // Triangles below each node (children come after their parent).
+    let mut below = vec![0u32; nodes.len()];
+    let mut leaf_area = vec![0f32; nodes.len()];
+    for i in (0..nodes.len()).rev() {
+        let n = &nodes[i];
+        if n.count() > 0 {
+            below[i] = n.count() as u32;
+            leaf_area[i] = area(n);
+        } else {
+            let o = n.offset() as usize;
+            below[i] = below[i + 1] + below[o];
+            leaf_area[i] = leaf_area[i + 1] + leaf_area[o];
+        }
+    }
+    // A small, coherent subtree is one leaf (see MERGE_LEAF); its triangles
+    // are contiguous slots starting at its leftmost leaf.
+    let is_leaf = |c: usize| {
+        nodes[c].count() > 0 || (below[c] as usize <= MERGE_LEAF && leaf_area[c] >= MERGE_AREA_RATIO * area(&nodes[c]))
+    };
+    let as_leaf = |c: usize| {
+        is_leaf(c).then(|| {
+            let mut f = c;
+            while nodes[f].count() == 0 {
+                f += 1;
+            }
+            (nodes[f].offset(), below[c])
+        })
+    };
+    if let Some(leaf) = as_leaf(0) {
+        return (Vec::new(), Some(leaf));
     }
     let mut wide = vec![WideNode::default()];
     // (binary interior node, wide slot to fill)
@@ -90,7 +133,7 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
             // equal ones, as `Iterator::max_by` picks).
             let mut best: Option<(usize, f32)> = None;
             for (k, &c) in kids[..len].iter().enumerate() {
-                if nodes[c].count() == 0 {
+                if !is_leaf(c) {
                     let a = area(&nodes[c]);
                     if best.is_none_or(|(_, ba)| a.total_cmp(&ba).is_ge()) {
                         best = Some((k, a));
@@ -114,9 +157,9 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
                 hi[a][k] = cn.hi[a];
             }
             w.valid |= 1 << k;
-            if cn.count() > 0 {
-                w.index[k] = cn.offset();
-                w.count[k] = cn.count() as u8;
+            if let Some((first, count)) = as_leaf(c) {
+                w.index[k] = first;
+                w.count[k] = count as u8;
             } else {
                 w.index[k] = wide.len() as u32;
                 wide.push(WideNode::default());
