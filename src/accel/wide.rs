@@ -8,13 +8,28 @@
 //! about ten binary pair nodes.
 //!
 //! The collapse repeatedly opens the interior child with the largest surface
-//! area until a node has four children (or only leaves are left).
+//! area until a node has four children (or only leaves are left); small
+//! coherent subtrees (at most four triangles) become single leaves.
 
 use super::{Node, RayBoxes};
 use crate::math::Vec4;
 
 /// Number of children of a wide node.
 pub(crate) const WIDTH: usize = 4;
+
+/// Subtrees of at most this many triangles become one leaf (one block test
+/// instead of a node test and a block test per leaf) when they are coherent
+/// (see [`MERGE_AREA_RATIO`]).
+const MERGE_LEAF: usize = super::MAX_LEAF;
+
+/// A small subtree is merged into one leaf only when the areas of its leaf
+/// boxes add up to at least this fraction of its own box's area: pieces of
+/// one surface (a mesh patch, whose halves' areas add up to more than the
+/// whole), not walls at an angle, whose merged box a ray enters for
+/// triangles behind it or beyond its hit. On the 1M sphere all merge (72.2
+/// -> 64.7 bytes/triangle, -2 % closest-hit instructions); on the Cornell box
+/// render some merges at 0.5 cost +10 % instructions, none at 0.8.
+const MERGE_AREA_RATIO: f32 = 0.8;
 
 /// A 4-wide node: per-axis child boxes, child references and a child mask.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,9 +39,11 @@ pub(crate) struct WideNode {
     lo: [Vec4; 3],
     /// Upper corners.
     hi: [Vec4; 3],
-    /// Interior: wide-node index. Leaf: payload (triangle block or first triangle).
+    /// Interior: wide-node index. Leaf: payload ([`collapse`]: the first
+    /// triangle slot; the BVH then stores the triangle block).
     pub index: [u32; WIDTH],
-    /// 0 for an interior child, else the leaf's triangle count.
+    /// 0 for an interior child, else the leaf's triangle count
+    /// ([`collapse`]; the BVH then stores the leaf's lane mask in its block).
     pub count: [u8; WIDTH],
     /// Bit `k` set when child `k` exists.
     valid: u32,
@@ -73,28 +90,64 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
     if nodes.is_empty() {
         return (Vec::new(), None);
     }
-    if nodes[0].count() > 0 {
-        return (Vec::new(), Some((nodes[0].offset(), nodes[0].count() as u32)));
+    // Triangles below each node (children come after their parent).
+    let mut below = vec![0u32; nodes.len()];
+    let mut leaf_area = vec![0f32; nodes.len()];
+    for i in (0..nodes.len()).rev() {
+        let n = &nodes[i];
+        if n.count() > 0 {
+            below[i] = n.count() as u32;
+            leaf_area[i] = area(n);
+        } else {
+            let o = n.offset() as usize;
+            below[i] = below[i + 1] + below[o];
+            leaf_area[i] = leaf_area[i + 1] + leaf_area[o];
+        }
+    }
+    // A small, coherent subtree is one leaf (see MERGE_LEAF); its triangles
+    // are contiguous slots starting at its leftmost leaf.
+    let is_leaf = |c: usize| {
+        nodes[c].count() > 0 || (below[c] as usize <= MERGE_LEAF && leaf_area[c] >= MERGE_AREA_RATIO * area(&nodes[c]))
+    };
+    let as_leaf = |c: usize| {
+        is_leaf(c).then(|| {
+            let mut f = c;
+            while nodes[f].count() == 0 {
+                f += 1;
+            }
+            (nodes[f].offset(), below[c])
+        })
+    };
+    if let Some(leaf) = as_leaf(0) {
+        return (Vec::new(), Some(leaf));
     }
     let mut wide = vec![WideNode::default()];
     // (binary interior node, wide slot to fill)
     let mut stack = vec![(0usize, 0usize)];
     while let Some((b, slot)) = stack.pop() {
         let n = &nodes[b];
-        let mut kids: Vec<usize> = vec![b + 1, n.offset() as usize];
-        while kids.len() < WIDTH {
-            // Open the interior child with the largest area.
-            let best = kids
-                .iter()
-                .enumerate()
-                .filter(|(_, &c)| nodes[c].count() == 0)
-                .max_by(|a, b| area(&nodes[*a.1]).total_cmp(&area(&nodes[*b.1])))
-                .map(|(k, _)| k);
-            let Some(k) = best else { break };
+        let mut kids = [b + 1, n.offset() as usize, 0, 0];
+        let mut len = 2;
+        while len < WIDTH {
+            // Open the interior child with the largest area (the last of
+            // equal ones, as `Iterator::max_by` picks).
+            let mut best: Option<(usize, f32)> = None;
+            for (k, &c) in kids[..len].iter().enumerate() {
+                if !is_leaf(c) {
+                    let a = area(&nodes[c]);
+                    if best.is_none_or(|(_, ba)| a.total_cmp(&ba).is_ge()) {
+                        best = Some((k, a));
+                    }
+                }
+            }
+            let Some((k, _)) = best else { break };
             let c = kids[k];
+            kids.copy_within(k + 1..len, k + 2);
             kids[k] = c + 1;
-            kids.insert(k + 1, nodes[c].offset() as usize);
+            kids[k + 1] = nodes[c].offset() as usize;
+            len += 1;
         }
+        let kids = &kids[..len];
         let mut w = WideNode::default();
         let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
         for (k, &c) in kids.iter().enumerate() {
@@ -104,9 +157,9 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
                 hi[a][k] = cn.hi[a];
             }
             w.valid |= 1 << k;
-            if cn.count() > 0 {
-                w.index[k] = cn.offset();
-                w.count[k] = cn.count() as u8;
+            if let Some((first, count)) = as_leaf(c) {
+                w.index[k] = first;
+                w.count[k] = count as u8;
             } else {
                 w.index[k] = wide.len() as u32;
                 wide.push(WideNode::default());
