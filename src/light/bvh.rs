@@ -13,7 +13,8 @@
 //! chosen rarely, so the cost of next-event estimation stops growing with the
 //! number of lights.
 
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec4};
+use glam::BVec4A;
 use std::f32::consts::PI;
 
 /// What a light BVH knows about a light or a group of lights.
@@ -209,10 +210,82 @@ impl NodeImportance {
     }
 }
 
+/// The [`NodeImportance`] constants of an interior node's two children in
+/// SIMD lanes (lanes 0 and 1; 2 and 3 repeat them), so that sampling
+/// evaluates both children's importance in one pass, with the scalar
+/// version's operations in the same order (the same values; a test checks).
+#[derive(Clone, Copy, Debug)]
+struct PairImportance {
+    pc: [Vec4; 3],
+    d2_min: Vec4,
+    r2: Vec4,
+    phi: Vec4,
+    w: [Vec4; 3],
+    cos_theta_o: Vec4,
+    sin_theta_o: Vec4,
+    cos_theta_e: Vec4,
+    two_sided: BVec4A,
+}
+
+impl PairImportance {
+    fn new(a: &NodeImportance, b: &NodeImportance) -> PairImportance {
+        let lanes = |f: &dyn Fn(&NodeImportance) -> f32| Vec4::new(f(a), f(b), f(a), f(b));
+        PairImportance {
+            pc: [lanes(&|n| n.pc.x), lanes(&|n| n.pc.y), lanes(&|n| n.pc.z)],
+            d2_min: lanes(&|n| n.d2_min),
+            r2: lanes(&|n| n.r2),
+            phi: lanes(&|n| n.phi),
+            w: [lanes(&|n| n.w.x), lanes(&|n| n.w.y), lanes(&|n| n.w.z)],
+            cos_theta_o: lanes(&|n| n.cos_theta_o),
+            sin_theta_o: lanes(&|n| n.sin_theta_o),
+            cos_theta_e: lanes(&|n| n.cos_theta_e),
+            two_sided: BVec4A::new(a.two_sided, b.two_sided, a.two_sided, b.two_sided),
+        }
+    }
+
+    /// `[first child, second child]` importance for `p` with normal `n`.
+    #[inline(always)]
+    fn importance(&self, p: Vec3, n: Vec3) -> [f32; 2] {
+        let (zero, one) = (Vec4::ZERO, Vec4::ONE);
+        let safe_sqrt = |x: Vec4| x.max(zero).sqrt();
+        // cos(max(0, a − b)) and sin(max(0, a − b)), as `cos_sub_clamped` / `sin_sub_clamped`.
+        let cos_sub = |sa: Vec4, ca: Vec4, sb: Vec4, cb: Vec4| Vec4::select(ca.cmpgt(cb), one, ca * cb + sa * sb);
+        let sin_sub = |sa: Vec4, ca: Vec4, sb: Vec4, cb: Vec4| Vec4::select(ca.cmpgt(cb), zero, sa * cb - ca * sb);
+        let d = [Vec4::splat(p.x) - self.pc[0], Vec4::splat(p.y) - self.pc[1], Vec4::splat(p.z) - self.pc[2]];
+        let dc2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let d2 = dc2.max(self.d2_min);
+        // normalize_or_zero
+        let rcp = one / dc2.sqrt();
+        let rcp = Vec4::select(rcp.is_finite_mask() & rcp.cmpgt(zero), rcp, zero);
+        let wi = [d[0] * rcp, d[1] * rcp, d[2] * rcp];
+        let cos_w = self.w[0] * wi[0] + self.w[1] * wi[1] + self.w[2] * wi[2];
+        let cos_w = Vec4::select(self.two_sided, cos_w.abs(), cos_w);
+        let sin_w = safe_sqrt(one - cos_w * cos_w);
+        let cos_b = Vec4::select(dc2.cmplt(self.r2), Vec4::splat(-1.0), safe_sqrt(one - self.r2 / dc2));
+        let sin_b = safe_sqrt(one - cos_b * cos_b);
+        let (cos_o, sin_o) = (self.cos_theta_o, self.sin_theta_o);
+        let cos_x = cos_sub(sin_w, cos_w, sin_o, cos_o);
+        let sin_x = sin_sub(sin_w, cos_w, sin_o, cos_o);
+        let cos_p = cos_sub(sin_x, cos_x, sin_b, cos_b);
+        let mut imp = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = (wi[0] * n.x + wi[1] * n.y + wi[2] * n.z).abs();
+            let sin_i = safe_sqrt(one - cos_i * cos_i);
+            imp *= cos_sub(sin_i, cos_i, sin_b, cos_b);
+        }
+        let imp = Vec4::select(imp.is_finite_mask(), imp.max(zero), zero);
+        let imp = Vec4::select(cos_p.cmple(self.cos_theta_e), zero, imp);
+        let imp = Vec4::select(d2.cmpgt(zero), imp, self.phi);
+        [imp.x, imp.y]
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Node {
     /// Importance constants of the node's bounds.
     bounds: NodeImportance,
+    /// Interior: both children's constants in SIMD lanes.
+    kids: Option<PairImportance>,
     /// Leaf: light index; interior: index of the second child (the first
     /// child directly follows the node).
     index: u32,
@@ -255,18 +328,24 @@ impl LightBvh {
         if items.len() == 1 {
             let i = items[0];
             let b = lights[i as usize];
-            self.nodes.push(Node { bounds: NodeImportance::new(&b), index: i, leaf: true });
+            self.nodes.push(Node { bounds: NodeImportance::new(&b), kids: None, index: i, leaf: true });
             self.trails[i as usize] = trail;
             return b;
         }
-        self.nodes.push(Node { bounds: NodeImportance::new(&lights[items[0] as usize]), index: 0, leaf: false });
+        self.nodes.push(Node {
+            bounds: NodeImportance::new(&lights[items[0] as usize]),
+            kids: None,
+            index: 0,
+            leaf: false,
+        });
         let mid = split(lights, items, depth);
         let (a, b) = items.split_at_mut(mid);
         let ba = self.build_rec(lights, a, trail << 1, depth + 1);
         let second = self.nodes.len() as u32;
         let bb = self.build_rec(lights, b, (trail << 1) | 1, depth + 1);
         let bounds = ba.union(&bb);
-        self.nodes[at] = Node { bounds: NodeImportance::new(&bounds), index: second, leaf: false };
+        let kids = PairImportance::new(&self.nodes[at + 1].bounds, &self.nodes[second as usize].bounds);
+        self.nodes[at] = Node { bounds: NodeImportance::new(&bounds), kids: Some(kids), index: second, leaf: false };
         bounds
     }
 
@@ -285,8 +364,7 @@ impl LightBvh {
                 return (imp > 0.0 && pmf > 0.0).then_some((nd.index, pmf));
             }
             let (c0, c1) = (node + 1, nd.index as usize);
-            let i0 = self.nodes[c0].bounds.importance(p, n);
-            let i1 = self.nodes[c1].bounds.importance(p, n);
+            let [i0, i1] = self.child_importance(node, p, n);
             if !(i0 + i1 > 0.0) {
                 return None;
             }
@@ -305,6 +383,17 @@ impl LightBvh {
         }
     }
 
+    /// Importance of the two children of interior node `node`.
+    #[inline(always)]
+    fn child_importance(&self, node: usize, p: Vec3, n: Vec3) -> [f32; 2] {
+        let nd = &self.nodes[node];
+        match &nd.kids {
+            Some(k) => k.importance(p, n),
+            // Every interior node gets its pair at build; scalar fallback.
+            None => [node + 1, nd.index as usize].map(|c| self.nodes[c].bounds.importance(p, n)),
+        }
+    }
+
     /// Probability that [`LightBvh::sample`] at `p` (normal `n`) chooses `light`.
     pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
         let Some(&trail) = self.trails.get(light as usize) else { return 0.0 };
@@ -319,8 +408,7 @@ impl LightBvh {
         for k in (0..depth).rev() {
             let nd = &self.nodes[node];
             let (c0, c1) = (node + 1, nd.index as usize);
-            let i0 = self.nodes[c0].bounds.importance(p, n);
-            let i1 = self.nodes[c1].bounds.importance(p, n);
+            let [i0, i1] = self.child_importance(node, p, n);
             if !(i0 + i1 > 0.0) {
                 return 0.0;
             }
@@ -418,6 +506,50 @@ fn split(lights: &[LightBounds], items: &mut [u32], depth: u32) -> usize {
         ca.total_cmp(&cb).then(a.cmp(b))
     });
     n / 2
+}
+
+#[cfg(test)]
+mod pair_tests {
+    use super::*;
+
+    /// The two-lane importance gives exactly the scalar values (bits, with
+    /// -0 = +0), over random bounds, points and normals, including points
+    /// inside the boxes, two-sided and Dirac-cone bounds.
+    #[test]
+    fn pair_importance_matches_scalar() {
+        let state = std::cell::Cell::new(0x1234_5678_9abc_def0u64);
+        let rnd = || {
+            state.set(crate::sampler::mix64(state.get().wrapping_add(0x9e37_79b9_7f4a_7c15)));
+            (state.get() >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let bounds = || {
+            let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
+            let hi = lo + Vec3::new(rnd(), rnd(), rnd()) * if rnd() < 0.2 { 0.0 } else { 1.5 };
+            let w = (Vec3::new(rnd(), rnd(), rnd()) * 2.0 - 1.0).normalize_or(Vec3::Z);
+            NodeImportance::new(&LightBounds {
+                lo,
+                hi,
+                phi: rnd() * 10.0,
+                w,
+                cos_theta_o: [1.0, -1.0, rnd() * 2.0 - 1.0][(rnd() * 3.0) as usize % 3],
+                cos_theta_e: [0.0, 1.0, rnd()][(rnd() * 3.0) as usize % 3],
+                two_sided: rnd() < 0.3,
+            })
+        };
+        for _ in 0..20_000 {
+            let (a, b) = (bounds(), bounds());
+            let pair = PairImportance::new(&a, &b);
+            let p = Vec3::new(rnd(), rnd(), rnd()) * 6.0 - 3.0;
+            let n =
+                if rnd() < 0.3 { Vec3::ZERO } else { (Vec3::new(rnd(), rnd(), rnd()) * 2.0 - 1.0).normalize_or_zero() };
+            let got = pair.importance(p, n);
+            let want = [a.importance(p, n), b.importance(p, n)];
+            for k in 0..2 {
+                assert!(got[k] == want[k] && (got[k] != 0.0 || want[k] == 0.0), "{got:?} vs {want:?}");
+                assert_eq!(got[k].abs().to_bits(), want[k].abs().to_bits(), "{got:?} vs {want:?}");
+            }
+        }
+    }
 }
 
 #[cfg(test)]
