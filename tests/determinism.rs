@@ -35,7 +35,8 @@ fn bit_identical_across_thread_counts() {
 }
 
 /// The render loop compiled for x86-64-v3 (run-time dispatched) and the
-/// portable one give bit-identical images, for the path tracer and BDPT.
+/// portable one give bit-identical images, for the path tracer, direct
+/// lighting and BDPT.
 #[test]
 fn bit_identical_across_instruction_sets() {
     use eclat::integrator::World;
@@ -45,7 +46,8 @@ fn bit_identical_across_instruction_sets() {
         eprintln!("only the baseline loop runs on this processor; nothing to compare");
         return;
     }
-    for kind in [eclat::scene::IntegratorKind::Path, eclat::scene::IntegratorKind::Bdpt] {
+    use eclat::scene::IntegratorKind;
+    for kind in [IntegratorKind::Path, IntegratorKind::Direct, IntegratorKind::Bdpt] {
         let mut scene = cornell(40, 8);
         scene.integrator.kind = kind;
         let world = World::new(&scene);

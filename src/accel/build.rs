@@ -459,7 +459,8 @@ fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)>
     let axis = (0..3).find(|&k| ba[k] != bb[k])?;
     let area = |r: &Ref| Box4 { min: r.lo, max: r.hi }.half_area();
     let (lo, hi) = if ba[axis] < bb[axis] { (a, b) } else { (b, a) };
-    Some((area(lo) * 1.0 + area(hi) * 1.0, axis, ba[axis].min(bb[axis]) + 1))
+    // The general sweep's `area × count` with counts of 1 (`x * 1.0 == x`).
+    Some((area(lo) + area(hi), axis, ba[axis].min(bb[axis]) + 1))
 }
 
 /// `ceil(log2(n))`, the depth a median split needs to reach single references.

@@ -239,6 +239,20 @@ struct LeafRef {
     mask: u32,
 }
 
+/// The set bits of a four-lane `mask` (child slots of a wide node, lanes of
+/// a triangle block), ascending. The `& 3` lets the compiler drop the
+/// bounds checks of the lane arrays these index.
+#[inline(always)]
+fn lanes(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let k = mask.trailing_zeros() as usize & 3;
+            mask &= mask - 1;
+            k
+        })
+    })
+}
+
 /// Per-ray data for the slab test.
 struct RayBoxes {
     /// Origin, `w = 0`.
@@ -428,16 +442,13 @@ impl Bvh {
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
-            let (mut mask, near) = node.hits(&rb, best_t, SLAB_SCALE);
+            let (mask, near) = node.hits(&rb, best_t, SLAB_SCALE);
             let near = near.to_array();
             // Leaves are tested at once; the nearest interior child is
             // entered, the others pushed with their entry distance.
             let mut next = u32::MAX;
             let mut next_t = f32::INFINITY;
-            while mask != 0 {
-                // `& 3`: the mask has four bits; lets the compiler drop bounds checks.
-                let k = mask.trailing_zeros() as usize & 3;
-                mask &= mask - 1;
+            for k in lanes(mask) {
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
                     leaf(LeafRef { block: index, mask: count as u32 }, &mut best_t, &mut best);
@@ -479,11 +490,9 @@ impl Bvh {
         accept: &mut F,
     ) {
         let block = &self.blocks[c.block as usize];
-        let mut lanes = block.candidates::<K>(wr, c.mask);
+        let candidates = block.candidates::<K>(wr, c.mask);
         // Ascending lanes: the scalar test sees the triangles in slot order.
-        while lanes != 0 {
-            let j = lanes.trailing_zeros() as usize & 3;
-            lanes &= lanes - 1;
+        for j in lanes(candidates) {
             let [v0, v1, v2] = block.tri(j);
             if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
                 let prim = block.prim[j];
@@ -505,10 +514,8 @@ impl Bvh {
         accept: &mut F,
     ) -> bool {
         let block = &self.blocks[c.block as usize];
-        let mut lanes = block.candidates::<K>(wr, c.mask);
-        while lanes != 0 {
-            let j = lanes.trailing_zeros() as usize & 3;
-            lanes &= lanes - 1;
+        let candidates = block.candidates::<K>(wr, c.mask);
+        for j in lanes(candidates) {
             let [v0, v1, v2] = block.tri(j);
             if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.prim[j])) {
                 return true;
@@ -535,12 +542,9 @@ impl Bvh {
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
-            let (mut mask, _) = node.hits(&rb, t_max, SLAB_SCALE);
+            let (mask, _) = node.hits(&rb, t_max, SLAB_SCALE);
             let mut next = u32::MAX;
-            while mask != 0 {
-                // `& 3`: the mask has four bits; lets the compiler drop bounds checks.
-                let k = mask.trailing_zeros() as usize & 3;
-                mask &= mask - 1;
+            for k in lanes(mask) {
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
                     if leaf(LeafRef { block: index, mask: count as u32 }) {

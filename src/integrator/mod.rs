@@ -72,8 +72,9 @@ impl Integrator {
     /// Bidirectional path tracing splats part of its estimate onto the film,
     /// which needs the render driver ([`crate::render::render_world`] calls
     /// [`BdptIntegrator::li`]); without a film it is estimated here by path
-    /// tracing with the same depth (the same converged value).
-    #[inline]
+    /// tracing with the same depth (the same converged value). Always
+    /// inlined, with the integrators' own `li`, into the render loop.
+    #[inline(always)]
     pub fn li(
         &self,
         world: &World,

@@ -21,22 +21,10 @@ pub struct PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// Radiance along `ray`; see [`super::Integrator::li`].
-    pub fn li(
-        &self,
-        world: &World,
-        ray: Ray,
-        stream: &mut SampleStream,
-        layers: &mut [Rgb],
-        rays: &mut RayCounts,
-    ) -> Rgb {
-        self.li_inline(world, ray, stream, layers, rays)
-    }
-
-    /// [`PathIntegrator::li`], always inlined: the render loop inlines it
-    /// into each of its instruction-set variants (`render::Isa`).
+    /// Radiance along `ray`; see [`super::Integrator::li`]. Always inlined
+    /// (into the render loop's instruction-set variants, `render::Isa`).
     #[inline(always)]
-    pub(crate) fn li_inline(
+    pub fn li(
         &self,
         world: &World,
         mut ray: Ray,

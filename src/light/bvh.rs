@@ -284,12 +284,11 @@ impl PairImportance {
 struct Node {
     /// Importance constants of the node's bounds.
     bounds: NodeImportance,
-    /// Interior: both children's constants in SIMD lanes.
+    /// Interior: both children's constants in SIMD lanes; `None` marks a leaf.
     kids: Option<PairImportance>,
     /// Leaf: light index; interior: index of the second child (the first
     /// child directly follows the node).
     index: u32,
-    leaf: bool,
 }
 
 /// The light BVH over a fixed set of bounded lights.
@@ -328,16 +327,12 @@ impl LightBvh {
         if items.len() == 1 {
             let i = items[0];
             let b = lights[i as usize];
-            self.nodes.push(Node { bounds: NodeImportance::new(&b), kids: None, index: i, leaf: true });
+            self.nodes.push(Node { bounds: NodeImportance::new(&b), kids: None, index: i });
             self.trails[i as usize] = trail;
             return b;
         }
-        self.nodes.push(Node {
-            bounds: NodeImportance::new(&lights[items[0] as usize]),
-            kids: None,
-            index: 0,
-            leaf: false,
-        });
+        // Placeholder, filled in once both children are built.
+        self.nodes.push(Node { bounds: NodeImportance::new(&lights[items[0] as usize]), kids: None, index: 0 });
         let mid = split(lights, items, depth);
         let (a, b) = items.split_at_mut(mid);
         let ba = self.build_rec(lights, a, trail << 1, depth + 1);
@@ -345,7 +340,7 @@ impl LightBvh {
         let bb = self.build_rec(lights, b, (trail << 1) | 1, depth + 1);
         let bounds = ba.union(&bb);
         let kids = PairImportance::new(&self.nodes[at + 1].bounds, &self.nodes[second as usize].bounds);
-        self.nodes[at] = Node { bounds: NodeImportance::new(&bounds), kids: Some(kids), index: second, leaf: false };
+        self.nodes[at] = Node { bounds: NodeImportance::new(&bounds), kids: Some(kids), index: second };
         bounds
     }
 
@@ -359,12 +354,12 @@ impl LightBvh {
         let mut importance = None;
         loop {
             let nd = self.nodes.get(node)?;
-            if nd.leaf {
+            let Some(kids) = &nd.kids else {
                 let imp = importance.unwrap_or_else(|| nd.bounds.importance(p, n));
                 return (imp > 0.0 && pmf > 0.0).then_some((nd.index, pmf));
-            }
+            };
             let (c0, c1) = (node + 1, nd.index as usize);
-            let [i0, i1] = self.child_importance(node, p, n);
+            let [i0, i1] = kids.importance(p, n);
             if !(i0 + i1 > 0.0) {
                 return None;
             }
@@ -383,17 +378,6 @@ impl LightBvh {
         }
     }
 
-    /// Importance of the two children of interior node `node`.
-    #[inline(always)]
-    fn child_importance(&self, node: usize, p: Vec3, n: Vec3) -> [f32; 2] {
-        let nd = &self.nodes[node];
-        match &nd.kids {
-            Some(k) => k.importance(p, n),
-            // Every interior node gets its pair at build; scalar fallback.
-            None => [node + 1, nd.index as usize].map(|c| self.nodes[c].bounds.importance(p, n)),
-        }
-    }
-
     /// Probability that [`LightBvh::sample`] at `p` (normal `n`) chooses `light`.
     pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
         let Some(&trail) = self.trails.get(light as usize) else { return 0.0 };
@@ -407,8 +391,10 @@ impl LightBvh {
         let mut importance = None;
         for k in (0..depth).rev() {
             let nd = &self.nodes[node];
+            // The trail leads through interior nodes only.
+            let Some(kids) = &nd.kids else { return 0.0 };
             let (c0, c1) = (node + 1, nd.index as usize);
-            let [i0, i1] = self.child_importance(node, p, n);
+            let [i0, i1] = kids.importance(p, n);
             if !(i0 + i1 > 0.0) {
                 return 0.0;
             }

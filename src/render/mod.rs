@@ -192,8 +192,6 @@ fn render_row(ctx: &RowContext, mut row: FilmRow) {
                 (Integrator::Bdpt(b), Some(t)) => {
                     b.li(world, t, ray, &mut stream, &mut layers, &mut counts, &mut scratch)
                 }
-                (Integrator::Path(p), _) => p.li_inline(world, ray, &mut stream, &mut layers, &mut counts),
-                (Integrator::Direct(d), _) => d.li(world, ray, &mut stream, &mut layers, &mut counts),
                 _ => ctx.integrator.li(world, ray, &mut stream, &mut layers, &mut counts),
             };
             row.add_sample(x, fs.weight, l, &layers);
@@ -254,9 +252,10 @@ impl Isa {
     fn render_row(self, ctx: &RowContext, row: FilmRow) {
         match self {
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: `X86_64V3` is only produced by `detect`, after
-            // checking that the processor has every feature the variant
-            // is compiled with.
+            // SAFETY: the only caller, `render_world_isa`, passes
+            // `X86_64V3` only when `Isa::detect` returned it, that is after
+            // checking that the processor has every feature the variant is
+            // compiled with.
             Isa::X86_64V3 => unsafe { render_row_x86_64_v3(ctx, row) },
             _ => render_row(ctx, row),
         }
