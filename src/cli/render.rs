@@ -211,7 +211,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         write_outputs(&film, &output, a.exposure, !a.no_png).map_err(write_err)?;
     }
     eprintln!(
-        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({}) -> {}",
+        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}) -> {}",
         bounds.width(),
         bounds.height(),
         options.samples.len(),
@@ -223,6 +223,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         t_start.elapsed().as_secs_f64(),
         stats.samples_per_second() / 1e6,
         stats.rays_per_second() / 1e6,
+        stats.rays,
         stats.isa.name(),
         output.display()
     );
