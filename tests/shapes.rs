@@ -150,7 +150,13 @@ fn spawned_rays_do_not_reenter() {
         let c = Vec3::new(100.0, -50.0, 3.0);
         let ray = Ray::new(c + 10.0 * dir, -dir);
         let Some(h) = q.intersect(&ray, f32::INFINITY) else { continue };
-        let out = Frame::from_normal(h.n).to_world(cosine_hemisphere(u));
+        let local = cosine_hemisphere(u);
+        if local.z <= 0.0 {
+            // The disk's rim (here u = 0) maps to a tangent direction of pdf
+            // 0, which the BSDF sampling routines reject: never traced.
+            continue;
+        }
+        let out = Frame::from_normal(h.n).to_world(local);
         let o = eclat::geometry::offset_ray_origin(h.p, h.n, out);
         if q.intersect(&Ray::new(o, out), f32::INFINITY).is_some() {
             n_bad += 1;
