@@ -33,9 +33,14 @@
 //!   boxes, traversed in the paired-child layout (`pair.rs`), with caller
 //!   closures as leaf tests (analytic shapes, the top level over object
 //!   instances).
+//! * **Embree** (`--features embree`: `EmbreeScene`): the
+//!   Embree 3 kernel over the same triangles, for the comparison in
+//!   `benches/bvh.rs`.
 
 mod boxes;
 mod build;
+#[cfg(feature = "embree")]
+mod embree;
 mod pair;
 #[cfg(test)]
 mod tests;
@@ -46,6 +51,8 @@ mod wide;
 use std::fmt;
 
 pub use boxes::BoxBvh;
+#[cfg(feature = "embree")]
+pub use embree::{EmbreeError, EmbreeOptions, EmbreeScene};
 pub use tree::{BoxTree, BoxTreeNode};
 
 use crate::geometry::intersect::WatertightRay;
