@@ -2,6 +2,12 @@
 //! the Cornell box (32 triangles) and a displaced sphere of 1 046 528
 //! triangles. Ray queries are timed per batch of 100k rays
 //! (`Throughput::Elements`, so criterion reports rays/s).
+//!
+//! With `--features embree` (needs the system `libembree3`, Debian
+//! `libembree-dev`), Embree 3 traces the same rays on the same triangles
+//! too (`rtcIntersect1` / `rtcOccluded1`, single-threaded), and a summary
+//! per scene prints both kernels' rays/s, the ratio Eclat cost / Embree
+//! cost, both builds' times and memory, and whether the answers agree.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, SamplingMode, Throughput};
 use eclat::accel::Bvh;
@@ -165,7 +171,20 @@ fn bench_bvh(c: &mut Criterion) {
                 hits
             })
         });
+        #[cfg(feature = "embree")]
+        {
+            let em = eclat::accel::EmbreeScene::with_options(tris, Default::default()).expect("Embree scene");
+            let t_max = if tris.len() > 1000 { 2.0 } else { 400.0 };
+            g.bench_function("embree closest_hit (rays)", |b| {
+                b.iter(|| rays.iter().map(|r| em.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum::<u32>())
+            });
+            g.bench_function("embree any_hit (rays)", |b| {
+                b.iter(|| rays.iter().map(|r| em.occluded(black_box(r), t_max) as u32).sum::<u32>())
+            });
+        }
         g.finish();
+        #[cfg(feature = "embree")]
+        against_embree::compare(name, tris, rays, &bvh);
         // Checksum of all closest hits (prim, t, barycentrics): equal
         // checksums mean the tree change did not change any answer.
         let (mut hit, mut sum) = (0usize, 0u64);
@@ -180,6 +199,9 @@ fn bench_bvh(c: &mut Criterion) {
         eprintln!("{name}: {:.1}% of the rays hit, hit checksum {sum:016x}", 100.0 * hit as f64 / rays.len() as f64);
     }
 }
+
+#[cfg(feature = "embree")]
+mod against_embree;
 
 criterion_group!(benches, bench_bvh);
 criterion_main!(benches);

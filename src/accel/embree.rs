@@ -30,9 +30,10 @@ use crate::geometry::Ray;
 use crate::math::Vec3;
 
 pub use embree3::Error as EmbreeError;
+pub use embree3::Isa as EmbreeIsa;
 
 /// Build settings of an [`EmbreeScene`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct EmbreeOptions {
     /// Build threads (Embree's device config `threads=`); 0 uses all
     /// hardware threads (Embree's default, through its own TBB pool).
@@ -40,6 +41,9 @@ pub struct EmbreeOptions {
     /// Build with `RTC_SCENE_FLAG_ROBUST` (watertight triangle test, no
     /// accuracy-reducing optimisations).
     pub robust: bool,
+    /// Highest instruction set Embree may use (device config `max_isa=`);
+    /// `None` lets it pick the best one the processor has.
+    pub max_isa: Option<EmbreeIsa>,
 }
 
 /// An Embree scene holding one triangle mesh (a soup: three vertices per
@@ -69,7 +73,10 @@ impl EmbreeScene {
     /// floating-point mode of the caller's thread, and with it the
     /// arithmetic of everything else it runs.
     pub fn with_options(triangles: &[[Vec3; 3]], options: EmbreeOptions) -> Result<EmbreeScene, EmbreeError> {
-        let config = Config { threads: options.threads, ..Config::default() };
+        let mut config = Config { threads: options.threads, ..Config::default() };
+        if let Some(isa) = options.max_isa {
+            config.max_isa = isa;
+        }
         let device = std::thread::scope(|s| s.spawn(|| Device::with_config(config)).join())
             .map_err(|_| EmbreeError::UNKNOWN)??;
         let bytes = Arc::new(AtomicIsize::new(0));
@@ -153,7 +160,8 @@ mod tests {
 
     #[test]
     fn agrees_with_bvh_on_a_quad() {
-        let q = [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
+        let q =
+            [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
         let tris = [[q[0], q[1], q[2]], [q[0], q[2], q[3]]];
         let (bvh, em) = (Bvh::build(&tris), EmbreeScene::new(&tris).unwrap());
         for (x, y) in [(0.7, 0.2), (0.2, 0.7), (1.5, 0.5)] {

@@ -52,7 +52,7 @@ use std::fmt;
 
 pub use boxes::BoxBvh;
 #[cfg(feature = "embree")]
-pub use embree::{EmbreeError, EmbreeOptions, EmbreeScene};
+pub use embree::{EmbreeError, EmbreeIsa, EmbreeOptions, EmbreeScene};
 pub use tree::{BoxTree, BoxTreeNode};
 
 use crate::geometry::intersect::WatertightRay;
