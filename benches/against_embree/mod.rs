@@ -106,13 +106,16 @@ struct Agreement {
     embree_hits: usize,
     /// Rays that one kernel hits and the other misses.
     hit_miss: usize,
-    /// Rays both hit, at distances differing by more than 1e-4 relative.
+    /// Rays both hit, at distances differing by more than float tolerance
+    /// (`1e-4 t + 1e-6 |o|`: a few ulps of the hit point's coordinates).
     distance: usize,
     /// Rays both hit at the same distance, on different triangles (shared
     /// edges and vertices).
     prim: usize,
     /// Largest relative distance difference among the rays both hit.
     max_rel: f32,
+    /// The most frequent (Eclat, Embree) triangle pairs of `prim`.
+    prim_pairs: Vec<((u32, u32), usize)>,
     /// Any-hit queries answered differently.
     occluded: usize,
     /// The first few distance mismatches: ray index, both hits.
@@ -121,21 +124,23 @@ struct Agreement {
 
 fn agreement(bvh: &Bvh, em: &EmbreeScene, rays: &[Ray], t_max: f32) -> Agreement {
     let mut a = Agreement::default();
+    let mut pairs = std::collections::HashMap::new();
     for (i, r) in rays.iter().enumerate() {
         let (x, y): (Option<Hit>, Option<Hit>) = (bvh.intersect(r, f32::INFINITY), em.intersect(r, f32::INFINITY));
         a.eclat_hits += x.is_some() as usize;
         a.embree_hits += y.is_some() as usize;
         match (x, y) {
             (Some(x), Some(y)) => {
-                let rel = (x.t - y.t).abs() / x.t.abs().max(1e-3);
-                a.max_rel = a.max_rel.max(rel);
-                if rel > 1e-4 {
+                let dt = (x.t - y.t).abs();
+                a.max_rel = a.max_rel.max(dt / x.t);
+                if dt > 1e-4 * x.t + 1e-6 * r.o.abs().max_element().max(1.0) {
                     a.distance += 1;
                     if a.examples.len() < 3 {
                         a.examples.push((i, x, y));
                     }
                 } else if x.prim != y.prim {
                     a.prim += 1;
+                    *pairs.entry((x.prim, y.prim)).or_insert(0) += 1;
                 }
             }
             (None, None) => {}
@@ -143,6 +148,9 @@ fn agreement(bvh: &Bvh, em: &EmbreeScene, rays: &[Ray], t_max: f32) -> Agreement
         }
         a.occluded += (bvh.occluded(r, t_max) != em.occluded(r, t_max)) as usize;
     }
+    a.prim_pairs = pairs.into_iter().collect();
+    a.prim_pairs.sort_by_key(|&(p, n)| (std::cmp::Reverse(n), p));
+    a.prim_pairs.truncate(3);
     a
 }
 
@@ -232,8 +240,16 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
     for (label, scene) in [("embree", &em), ("embree (robust)", &robust)] {
         let g = agreement(bvh, scene, rays, t_max);
         eprintln!(
-            "  agreement with {label}: hits {} vs {}; {} hit/miss, {} distance (>1e-4 rel, max rel {:.1e}), {} other triangle at equal t; {} any-hit mismatches",
-            g.eclat_hits, g.embree_hits, g.hit_miss, g.distance, g.max_rel, g.prim, g.occluded
+            "  agreement with {label}: hits {} vs {}; {} hit/miss, {} distance beyond float tolerance (max rel {:.1e}), \
+             {} other triangle at equal t (most often {:?}); {} any-hit mismatches",
+            g.eclat_hits,
+            g.embree_hits,
+            g.hit_miss,
+            g.distance,
+            g.max_rel,
+            g.prim,
+            g.prim_pairs,
+            g.occluded
         );
         // Which kernel is right: the nearest hit of a brute-force loop over
         // the watertight test.
