@@ -3,7 +3,9 @@
 //! Recursive top-down build over an array of primitive references that is
 //! partitioned in place. Each node bins the reference centroids into [`BINS`]
 //! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
-//! axes and evaluates the SAH at every bucket boundary; a SAH leaf-cost test
+//! axes (only the axis of the largest centroid extent for nodes of at least
+//! [`ONE_AXIS`] references) and evaluates the SAH at every bucket boundary;
+//! a SAH leaf-cost test
 //! decides when to stop (at most [`MAX_LEAF`] triangles per leaf). The
 //! bounds of both children are accumulated while partitioning.
 //!
@@ -27,6 +29,10 @@ use glam::BVec4A;
 /// Buckets per axis for large nodes; small nodes use fewer, which is cheaper
 /// and loses little when there are few references.
 const BINS: usize = 32;
+/// Nodes of at least this many references are binned on the axis of the
+/// largest centroid extent only (a third of the bucket updates; the split
+/// there is almost always on that axis anyway).
+const ONE_AXIS: usize = 1024;
 /// SAH cost of visiting a node, relative to one triangle test.
 const C_TRAV: f32 = 1.5;
 /// SAH cost of one triangle test.
@@ -64,6 +70,13 @@ impl Box4 {
         if d.x < 0.0 || d.y < 0.0 || d.z < 0.0 {
             return 0.0;
         }
+        d.x * d.y + d.y * d.z + d.z * d.x
+    }
+    /// [`Box4::half_area`] of a box known to be non-empty (the SAH sweep's
+    /// unions of occupied buckets): the same value without the test.
+    #[inline(always)]
+    fn half_area_nonempty(&self) -> f32 {
+        let d = self.max - self.min;
         d.x * d.y + d.y * d.z + d.z * d.x
     }
     fn aabb(&self) -> Aabb {
@@ -229,13 +242,16 @@ fn build_refs(mut refs: Vec<Ref>) -> (Vec<Node>, Vec<u32>, Aabb) {
 }
 
 /// Node with the box padded outward by a few ulps, so the slab test stays
-/// conservative.
+/// conservative: each plane moves by `8 ε |x|` plus the smallest normal
+/// float (at least the `4 ε |x|` and one ulp of a scalar pad, in four SIMD
+/// operations).
+#[inline(always)]
 fn node(b: &Box4, offset: usize, meta: u32) -> Node {
-    const REL: f32 = 4.0 * f32::EPSILON;
-    let lo = |x: f32| (x - x.abs() * REL).next_down();
-    let hi = |x: f32| (x + x.abs() * REL).next_up();
-    let (a, c) = (b.min, b.max);
-    Node::new([lo(a.x), lo(a.y), lo(a.z)], [hi(c.x), hi(c.y), hi(c.z)], offset as u32, meta)
+    let rel = Vec4::splat(8.0 * f32::EPSILON);
+    let tiny = Vec4::splat(f32::MIN_POSITIVE);
+    let lo = b.min - (b.min.abs() * rel + tiny);
+    let hi = b.max + (b.max.abs() * rel + tiny);
+    Node::new(lo.truncate().to_array(), hi.truncate().to_array(), offset as u32, meta)
 }
 
 /// Builds the subtree over `refs` (which start at `first` in the global
@@ -335,23 +351,38 @@ fn extent(refs: &[Ref]) -> Extent {
     }
 }
 
-/// Per-axis bucket boxes and counts.
-struct Bins<const NB: usize> {
-    boxes: [[Box4; NB]; 3],
-    counts: [[u32; NB]; 3],
+/// Bucket boxes and counts on `A` axes: all three (`A == 3`), or only
+/// [`Bins::axis`] (`A == 1`).
+struct Bins<const NB: usize, const A: usize> {
+    boxes: [[Box4; NB]; A],
+    counts: [[u32; NB]; A],
+    /// The binned axis when `A == 1`.
+    axis: usize,
 }
 
-impl<const NB: usize> Bins<NB> {
-    fn new() -> Self {
-        Bins { boxes: [[Box4::EMPTY; NB]; 3], counts: [[0; NB]; 3] }
+impl<const NB: usize, const A: usize> Bins<NB, A> {
+    fn new(axis: usize) -> Self {
+        debug_assert!(A == 3 || (A == 1 && axis < 3));
+        Bins { boxes: [[Box4::EMPTY; NB]; A], counts: [[0; NB]; A], axis }
     }
+    /// The axis of bucket set `slot`.
+    #[inline(always)]
+    fn axis_of(&self, slot: usize) -> usize {
+        if A == 3 {
+            slot
+        } else {
+            self.axis
+        }
+    }
+    /// Adds `r`, whose buckets on the three axes are `b`.
     #[inline(always)]
     fn add_one(&mut self, r: &Ref, b: [usize; 3]) {
-        for (axis, &i) in b.iter().enumerate() {
-            let bx = &mut self.boxes[axis][i];
+        for slot in 0..A {
+            let i = b[self.axis_of(slot) % 3];
+            let bx = &mut self.boxes[slot][i];
             bx.min = bx.min.min(r.lo);
             bx.max = bx.max.max(r.hi);
-            self.counts[axis][i] += 1;
+            self.counts[slot][i] += 1;
         }
     }
     fn add(&mut self, refs: &[Ref], binner: &Binner) {
@@ -364,7 +395,7 @@ impl<const NB: usize> Bins<NB> {
         // Neighbouring references mostly fall into the same buckets; two
         // bucket sets (merged exactly at the end) halve the chains of
         // dependent updates.
-        let mut other = Self::new();
+        let mut other = Self::new(self.axis);
         let mut pairs = refs.chunks_exact(2);
         for p in &mut pairs {
             let (a, b) = (&p[0], &p[1]);
@@ -378,16 +409,17 @@ impl<const NB: usize> Bins<NB> {
         self.merge_from(&other);
     }
     fn merge_from(&mut self, o: &Self) {
-        for axis in 0..3 {
+        for slot in 0..A {
             for i in 0..NB {
-                self.boxes[axis][i] = self.boxes[axis][i].union(&o.boxes[axis][i]);
-                self.counts[axis][i] += o.counts[axis][i];
+                self.boxes[slot][i] = self.boxes[slot][i].union(&o.boxes[slot][i]);
+                self.counts[slot][i] += o.counts[slot][i];
             }
         }
     }
 }
 
-/// Best SAH bucket boundary over the three axes with `NB` buckets:
+/// Best SAH bucket boundary with `NB` buckets on all three axes (`A == 3`)
+/// or on `axis` alone (`A == 1`):
 /// `(area-weighted cost, axis, bin)`, or `None` when no boundary has
 /// references on both sides.
 ///
@@ -395,30 +427,38 @@ impl<const NB: usize> Bins<NB> {
 /// neighbouring occupied buckets all split the references the same way and
 /// have bit-identical costs (min/max unions are exact), so the first of them,
 /// which a sweep over all boundaries would keep, is the one reported.
-fn best_bucket_split<const NB: usize>(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)> {
+fn best_bucket_split<const NB: usize, const A: usize>(
+    refs: &[Ref],
+    binner: &Binner,
+    axis: usize,
+) -> Option<(f32, usize, usize)> {
     // Filled in place (a `Bins` is kilobytes: moving it costs a memcpy).
-    let mut bins = Bins::<NB>::new();
+    let mut bins = Bins::<NB, A>::new(axis);
     if refs.len() >= PAR_BIN {
         bins = refs
             .par_chunks(PAR_BIN)
             .map(|c| {
-                let mut b = Bins::<NB>::new();
+                let mut b = Bins::<NB, A>::new(axis);
                 b.add(c, binner);
                 b
             })
-            .reduce(Bins::new, |mut a, b| {
-                a.merge_from(&b);
-                a
-            });
+            .reduce(
+                || Bins::new(axis),
+                |mut a, b| {
+                    a.merge_from(&b);
+                    a
+                },
+            );
     } else {
         bins.add(refs, binner);
     }
     let mut best: Option<(f32, usize, usize)> = None;
-    for axis in 0..3 {
+    for slot in 0..A {
+        let axis = bins.axis_of(slot);
         if binner.scale[axis] == 0.0 {
             continue;
         }
-        let (boxes, counts) = (&bins.boxes[axis], &bins.counts[axis]);
+        let (boxes, counts) = (&bins.boxes[slot], &bins.counts[slot]);
         let mut occupied = [0usize; NB];
         let mut k = 0;
         for (i, &c) in counts.iter().enumerate() {
@@ -433,14 +473,14 @@ fn best_bucket_split<const NB: usize>(refs: &[Ref], binner: &Binner) -> Option<(
             let i = occupied[j];
             rb = rb.union(&boxes[i]);
             rn += counts[i];
-            right_cost[j] = rb.half_area() * rn as f32;
+            right_cost[j] = rb.half_area_nonempty() * rn as f32;
         }
         let (mut lb, mut ln) = (Box4::EMPTY, 0u32);
         for j in 1..k {
             let i = occupied[j - 1];
             lb = lb.union(&boxes[i]);
             ln += counts[i];
-            let cost = lb.half_area() * ln as f32 + right_cost[j];
+            let cost = lb.half_area_nonempty() * ln as f32 + right_cost[j];
             if best.is_none_or(|(c, ..)| cost < c) {
                 best = Some((cost, axis, i + 1));
             }
@@ -461,6 +501,17 @@ fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)>
     let (lo, hi) = if ba[axis] < bb[axis] { (a, b) } else { (b, a) };
     // The general sweep's `area × count` with counts of 1 (`x * 1.0 == x`).
     Some((area(lo) + area(hi), axis, ba[axis].min(bb[axis]) + 1))
+}
+
+/// SAH cost of a depth-first binary tree (see [`super::Bvh::sah_cost`]).
+pub(super) fn sah_cost(nodes: &[Node]) -> f32 {
+    let Some(root) = nodes.first() else { return 0.0 };
+    let area = |n: &Node| Box4 { min: n.lo, max: n.hi }.half_area() as f64;
+    let sum: f64 = nodes
+        .iter()
+        .map(|n| if n.count() == 0 { C_TRAV as f64 * area(n) } else { (C_TRI as f64) * n.count() as f64 * area(n) })
+        .sum();
+    (sum / area(root).max(f64::MIN_POSITIVE)) as f32
 }
 
 /// `ceil(log2(n))`, the depth a median split needs to reach single references.
@@ -495,9 +546,10 @@ fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
     }
     let best = match nb {
         _ if n == 2 => best_pair_split(refs, &binner),
-        8 => best_bucket_split::<8>(refs, &binner),
-        16 => best_bucket_split::<16>(refs, &binner),
-        _ => best_bucket_split::<BINS>(refs, &binner),
+        8 => best_bucket_split::<8, 3>(refs, &binner, 0),
+        16 => best_bucket_split::<16, 3>(refs, &binner, 0),
+        _ if n >= ONE_AXIS => best_bucket_split::<BINS, 1>(refs, &binner, largest),
+        _ => best_bucket_split::<BINS, 3>(refs, &binner, 0),
     };
     let Some((cost, axis, bin)) = best else { return fallback };
     let area = ext.bounds.half_area();

@@ -1,7 +1,9 @@
 //! Acceleration structure: a binary bounding volume hierarchy over triangles.
 //!
-//! * **Build** ([`Bvh::build`]): binned SAH on the centroid bounds, all three
-//!   axes tried, 32 bins (8 or 16 for nodes of at most 8 or 24 triangles);
+//! * **Build** ([`Bvh::build`]): binned SAH on the centroid bounds, 32 bins
+//!   (8 or 16 for nodes of at most 8 or 24 triangles), all three axes tried
+//!   below 1024 triangles and only the axis of the largest centroid extent
+//!   above;
 //!   leaves of up to [`MAX_LEAF`] triangles chosen by a SAH leaf-cost test
 //!   (traversal step 1.5, triangle test 1); a median split takes over near
 //!   the depth bound, for coincident centroids and for non-finite extents.
@@ -236,6 +238,8 @@ pub struct Bvh {
     len: usize,
     /// Exact bounds of all (valid) triangles.
     bounds: Aabb,
+    /// SAH cost of the binary build (see [`Bvh::sah_cost`]).
+    sah: f32,
 }
 
 /// A leaf of the traversal tree: a triangle block and the bit mask of the
@@ -317,6 +321,7 @@ impl Bvh {
         }
         let blocks = packer.finish();
         Bvh {
+            sah: build::sah_cost(&nodes),
             binary_nodes: nodes.len(),
             #[cfg(test)]
             nodes,
@@ -405,6 +410,14 @@ impl Bvh {
     /// Number of nodes (interior and leaves).
     pub fn node_count(&self) -> usize {
         self.binary_nodes
+    }
+
+    /// SAH cost of the binary tree the builder made, relative to the root
+    /// box: `Σ C_trav A(interior) + Σ C_tri n A(leaf)` over `A(root)`, with
+    /// the builder's costs (node step 1.5, triangle test 1); 0 when empty.
+    /// A measure of tree quality (lower is better) for comparing builders.
+    pub fn sah_cost(&self) -> f32 {
+        self.sah
     }
 
     /// Bytes held by the BVH: nodes and triangle blocks (which hold the
@@ -579,7 +592,10 @@ impl fmt::Debug for Bvh {
         f.debug_struct("Bvh")
             .field("triangles", &self.len())
             .field("nodes", &self.node_count())
+            .field("wide_nodes", &self.wide.len())
+            .field("blocks", &self.blocks.len())
             .field("memory_bytes", &self.memory_bytes())
+            .field("sah_cost", &self.sah)
             .field("bounds", &self.bounds)
             .finish()
     }
