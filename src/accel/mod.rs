@@ -10,15 +10,19 @@
 //!   Large subtrees are built in parallel with `rayon::join` and large nodes
 //!   are binned in parallel; the tree is identical for any thread count.
 //! * **Layout**: the build produces 32-byte binary nodes (bounds, offset,
-//!   count/axis) in depth-first order; traversal uses a 4-wide tree
-//!   collapsed from them (`wide.rs`: four child boxes per 128-byte node,
-//!   tested in one SIMD pass) whose leaves are lanes of blocks of four
+//!   count/axis) in depth-first order; traversal uses an 8-wide tree
+//!   collapsed from them (`wide.rs`: eight child boxes per 256-byte node,
+//!   tested in one 256-bit pass when the processor has x86-64-v3, where
+//!   [`Bvh::intersect`] and [`Bvh::occluded`] run a copy of the traversal
+//!   compiled for it) whose leaves are lanes of blocks of four
 //!   triangles in SIMD layout (`tri4.rs`; small leaves share a block, and
 //!   each lane keeps the caller's triangle index).
 //! * **Traversal**: iterative with a small inline stack (no allocation for
-//!   any tree the SAH builder makes in practice), nearest
-//!   interior child first (the others are pushed with their entry distance
-//!   and skipped on pop when beyond the closest hit), a four-lane
+//!   any tree the SAH builder makes in practice); in closest-hit queries a
+//!   node's leaf children are tested nearest first while they start before
+//!   the closest hit, then the nearest interior child is entered (the others
+//!   are pushed with their entry distance and skipped on pop when beyond the
+//!   closest hit); a four-lane
 //!   edge-function pre-test in the leaves, and a
 //!   SIMD slab test on the precomputed inverse direction made conservative
 //!   by a few ulps (pbrt-v4's `1 + 2 gamma(3)` scaling of `t_far`, plus
@@ -68,9 +72,10 @@ pub const MAX_LEAF: usize = 4;
 /// root never needs more entries.
 const STACK_SIZE: usize = 64;
 
-/// Entries of the 4-wide traversal stack kept inline. A wide node pushes at
-/// most three, and SAH trees are shallow (ten 4-wide levels for a million
-/// triangles), so deeper stacks spill to the heap only for pathological
+/// Entries of the wide traversal stack kept inline. A wide node pushes at
+/// most seven but typically one or two, and SAH trees are shallow (seven
+/// 8-wide levels for a million triangles), so deeper stacks spill to the
+/// heap only for pathological
 /// trees; a small inline array keeps the per-ray initialisation cheap (a
 /// 192-entry array, enough for any tree the builder makes, cost 4 % of a
 /// Cornell-box render just to zero).
@@ -257,11 +262,25 @@ struct LeafRef {
 fn lanes(mut mask: u32) -> impl Iterator<Item = usize> {
     std::iter::from_fn(move || {
         (mask != 0).then(|| {
-            let k = mask.trailing_zeros() as usize & 3;
+            let k = mask.trailing_zeros() as usize & 7;
             mask &= mask - 1;
             k
         })
     })
+}
+
+/// A wide node's slab test: the 256-bit one in the x86-64-v3 traversal
+/// copies (`AVX`), else the portable one (the same answers bit for bit).
+#[inline(always)]
+#[allow(unsafe_code)]
+fn node_hits<const AVX: bool>(node: &wide::WideNode, rb: &RayBoxes, t_max: f32) -> (u32, [f32; wide::WIDTH]) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: `AVX = true` is instantiated only inside `intersect_v3`
+        // and `occluded_v3`, which run after `render::v3_enabled`.
+        return unsafe { node.hits_avx(rb, t_max, SLAB_SCALE) };
+    }
+    node.hits(rb, t_max, SLAB_SCALE)
 }
 
 /// Per-ray data for the slab test.
@@ -339,17 +358,38 @@ impl Bvh {
 
     /// Closest hit with `t` in `(0, t_max)`.
     #[inline(always)]
+    #[allow(unsafe_code)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         if self.len == 0 {
             return None;
         }
+        #[cfg(target_arch = "x86_64")]
+        if crate::render::v3_enabled() {
+            // SAFETY: `v3_enabled` checked that the processor has every
+            // feature `intersect_v3` is compiled with.
+            return unsafe { self.intersect_v3(ray, t_max) };
+        }
+        self.intersect_isa::<false>(ray, t_max)
+    }
+
+    /// [`Bvh::intersect`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`].
+    #[inline(always)]
+    fn intersect_isa<const AVX: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
         let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
-            0 => self.closest::<0, _>(&wr, ray, t_max, all),
-            1 => self.closest::<1, _>(&wr, ray, t_max, all),
-            _ => self.closest::<2, _>(&wr, ray, t_max, all),
+            0 => self.closest::<0, _, AVX>(&wr, ray, t_max, all),
+            1 => self.closest::<1, _, AVX>(&wr, ray, t_max, all),
+            _ => self.closest::<2, _, AVX>(&wr, ray, t_max, all),
         }
+    }
+
+    /// [`Bvh::intersect`] compiled for x86-64-v3, with the 256-bit node test.
+    /// Called only after `render::v3_enabled`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn intersect_v3(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true>(ray, t_max)
     }
 
     /// Closest hit with `t` in `(0, t_max)` among the candidate hits that
@@ -364,9 +404,9 @@ impl Bvh {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
         match wr.kz {
-            0 => self.closest::<0, _>(&wr, ray, t_max, accept),
-            1 => self.closest::<1, _>(&wr, ray, t_max, accept),
-            _ => self.closest::<2, _>(&wr, ray, t_max, accept),
+            0 => self.closest::<0, _, false>(&wr, ray, t_max, accept),
+            1 => self.closest::<1, _, false>(&wr, ray, t_max, accept),
+            _ => self.closest::<2, _, false>(&wr, ray, t_max, accept),
         }
     }
 
@@ -380,26 +420,46 @@ impl Bvh {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
         match wr.kz {
-            0 => self.any::<0, _>(&wr, ray, t_max, accept),
-            1 => self.any::<1, _>(&wr, ray, t_max, accept),
-            _ => self.any::<2, _>(&wr, ray, t_max, accept),
+            0 => self.any::<0, _, false>(&wr, ray, t_max, accept),
+            1 => self.any::<1, _, false>(&wr, ray, t_max, accept),
+            _ => self.any::<2, _, false>(&wr, ray, t_max, accept),
         }
     }
 
     /// True when any triangle is hit with `t` in `(0, t_max)`; returns at the
     /// first hit found.
     #[inline(always)]
+    #[allow(unsafe_code)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         if self.len == 0 {
             return false;
         }
+        #[cfg(target_arch = "x86_64")]
+        if crate::render::v3_enabled() {
+            // SAFETY: as in `intersect`.
+            return unsafe { self.occluded_v3(ray, t_max) };
+        }
+        self.occluded_isa::<false>(ray, t_max)
+    }
+
+    /// [`Bvh::occluded`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`].
+    #[inline(always)]
+    fn occluded_isa<const AVX: bool>(&self, ray: &Ray, t_max: f32) -> bool {
         let wr = WatertightRay::new(ray);
         let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
-            0 => self.any::<0, _>(&wr, ray, t_max, all),
-            1 => self.any::<1, _>(&wr, ray, t_max, all),
-            _ => self.any::<2, _>(&wr, ray, t_max, all),
+            0 => self.any::<0, _, AVX>(&wr, ray, t_max, all),
+            1 => self.any::<1, _, AVX>(&wr, ray, t_max, all),
+            _ => self.any::<2, _, AVX>(&wr, ray, t_max, all),
         }
+    }
+
+    /// [`Bvh::occluded`] compiled for x86-64-v3, with the 256-bit node test.
+    /// Called only after `render::v3_enabled`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn occluded_v3(&self, ray: &Ray, t_max: f32) -> bool {
+        self.occluded_isa::<true>(ray, t_max)
     }
 
     /// Bounds of all (valid) triangles; [`Aabb::EMPTY`] when empty.
@@ -441,7 +501,7 @@ impl Bvh {
     #[inline(always)]
     /// `accept(t, b1, b2, prim)` filters candidate hits; a constant `true`
     /// compiles away.
-    fn closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -462,16 +522,17 @@ impl Bvh {
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
-            let (mask, near) = node.hits(&rb, best_t, SLAB_SCALE);
-            let near = near.to_array();
-            // Leaves are tested at once; the nearest interior child is
-            // entered, the others pushed with their entry distance.
+            let (mask, near) = node_hits::<AVX>(node, &rb, best_t);
+            // Leaf lanes are collected for the nearest-first pass below; the
+            // nearest interior child is entered, the others pushed with
+            // their entry distance.
             let mut next = u32::MAX;
             let mut next_t = f32::INFINITY;
+            let mut leaves = 0u32;
             for k in lanes(mask) {
                 let (index, count) = (node.index[k], node.count[k]);
                 if count > 0 {
-                    leaf(LeafRef { block: index, mask: count as u32 }, &mut best_t, &mut best);
+                    leaves |= 1 << k;
                 } else if next == u32::MAX {
                     (next, next_t) = (index, near[k]);
                 } else if near[k] < next_t {
@@ -481,7 +542,22 @@ impl Bvh {
                     stack.push((index, near[k]));
                 }
             }
-            if next != u32::MAX {
+            // Leaves nearest first, each only while it starts before the
+            // closest hit so far.
+            while leaves != 0 {
+                let mut k = leaves.trailing_zeros() as usize & 7;
+                for j in lanes(leaves & (leaves - 1)) {
+                    if near[j] < near[k] {
+                        k = j;
+                    }
+                }
+                leaves &= !(1 << k);
+                if near[k] > best_t * SLAB_SCALE {
+                    break;
+                }
+                leaf(LeafRef { block: node.index[k], mask: node.count[k] as u32 }, &mut best_t, &mut best);
+            }
+            if next != u32::MAX && next_t <= best_t * SLAB_SCALE {
                 idx = next as usize;
                 continue;
             }
@@ -546,7 +622,7 @@ impl Bvh {
 
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -562,7 +638,7 @@ impl Bvh {
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
-            let (mask, _) = node.hits(&rb, t_max, SLAB_SCALE);
+            let (mask, _) = node_hits::<AVX>(node, &rb, t_max);
             let mut next = u32::MAX;
             for k in lanes(mask) {
                 let (index, count) = (node.index[k], node.count[k]);

@@ -358,3 +358,27 @@ fn watertight_cube() {
     origins.extend((0..4).map(|_| rng.vec(-0.99, 0.99)));
     assert_watertight(&pos, &idx, &origins, &mut rng);
 }
+
+#[test]
+fn portable_and_v3_traversal_agree_bit_for_bit() {
+    // `Bvh::intersect` / `occluded` run the x86-64-v3 copy where the
+    // processor has it; the portable copy must give the very same answers.
+    let mut rng = Rng(11);
+    let tris = soup(&mut rng, 5_000, 10.0, 0.8);
+    let bvh = Bvh::build(&tris);
+    let bits = |h: Option<Hit>| h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()));
+    for k in 0..4000 {
+        let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
+        let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
+        let portable = bvh.intersect_isa::<false>(&r, t_max);
+        assert_eq!(bits(bvh.intersect(&r, t_max)), bits(portable), "ray {k}");
+        assert_eq!(bvh.occluded(&r, t_max), bvh.occluded_isa::<false>(&r, t_max), "ray {k}");
+        #[cfg(target_arch = "x86_64")]
+        if crate::render::v3_enabled() {
+            #[allow(unsafe_code)]
+            // SAFETY: checked just above.
+            let v3 = unsafe { bvh.intersect_v3(&r, t_max) };
+            assert_eq!(bits(v3), bits(portable), "ray {k}");
+        }
+    }
+}

@@ -1,21 +1,23 @@
-//! The triangle BVH's traversal layout: a 4-wide BVH collapsed from the
+//! The triangle BVH's traversal layout: an 8-wide BVH collapsed from the
 //! binary build.
 //!
-//! Each node holds the boxes of up to four children as structure of arrays
-//! (one SIMD slab test covers all four) and fills two cache lines. A
-//! collapsed node replaces up to three levels of the binary tree, so a ray
-//! runs far fewer node steps: on the Cornell box a closest-hit query visited
-//! about ten binary pair nodes.
+//! Each node holds the boxes of up to eight children as structure of arrays
+//! in four cache lines. The x86-64-v3 traversal tests all eight with one
+//! 256-bit operation per step ([`WideNode::hits_avx`]), the portable one
+//! with two 128-bit halves ([`WideNode::hits`]); both give the same answers
+//! bit for bit. A collapsed node replaces up to seven binary nodes: on the
+//! Cornell-box render a closest-hit ray takes 1.38 node steps (3.41 with
+//! four-wide nodes, about ten binary pair nodes before those).
 //!
 //! The collapse repeatedly opens the interior child with the largest surface
-//! area until a node has four children (or only leaves are left); small
+//! area until a node has eight children (or only leaves are left); small
 //! coherent subtrees (at most four triangles) become single leaves.
 
 use super::{Node, RayBoxes};
 use crate::math::Vec4;
 
 /// Number of children of a wide node.
-pub(crate) const WIDTH: usize = 4;
+pub(crate) const WIDTH: usize = 8;
 
 /// Subtrees of at most this many triangles become one leaf (one block test
 /// instead of a node test and a block test per leaf) when they are coherent
@@ -31,14 +33,14 @@ const MERGE_LEAF: usize = super::MAX_LEAF;
 /// render some merges at 0.5 cost +10 % instructions, none at 0.8.
 const MERGE_AREA_RATIO: f32 = 0.8;
 
-/// A 4-wide node: per-axis child boxes, child references and a child mask.
+/// An 8-wide node: per-axis child boxes, child references and a child mask.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct WideNode {
     /// Lower corners, `lo[axis]` lane `k` = child `k`.
-    lo: [Vec4; 3],
+    lo: [Lanes; 3],
     /// Upper corners.
-    hi: [Vec4; 3],
+    hi: [Lanes; 3],
     /// Interior: wide-node index. Leaf: payload ([`collapse`]: the first
     /// triangle slot; the BVH then stores the triangle block).
     pub index: [u32; WIDTH],
@@ -49,11 +51,15 @@ pub(crate) struct WideNode {
     valid: u32,
 }
 
-const _: () = assert!(std::mem::size_of::<WideNode>() == 128);
+const _: () = assert!(std::mem::size_of::<WideNode>() == 256);
+
+/// One `f32` per child: eight lanes as two four-lane halves (two SIMD
+/// operations per step; the same IEEE operations for every instruction set).
+pub(crate) type Lanes = [Vec4; 2];
 
 impl Default for WideNode {
     fn default() -> WideNode {
-        WideNode { lo: [Vec4::ZERO; 3], hi: [Vec4::ZERO; 3], index: [0; WIDTH], count: [0; WIDTH], valid: 0 }
+        WideNode { lo: [[Vec4::ZERO; 2]; 3], hi: [[Vec4::ZERO; 2]; 3], index: [0; WIDTH], count: [0; WIDTH], valid: 0 }
     }
 }
 
@@ -62,17 +68,61 @@ impl WideNode {
     /// enter within `(0, t_max)`, and their entry distances. Conservative in
     /// the same way as [`super::pair::PairNode::hits`].
     #[inline(always)]
-    pub fn hits(&self, rb: &RayBoxes, t_max: f32, scale: f32) -> (u32, Vec4) {
+    pub fn hits(&self, rb: &RayBoxes, t_max: f32, scale: f32) -> (u32, [f32; WIDTH]) {
         let o = rb.o;
         let inv = rb.inv_d;
         let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
         let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
-        let (ax, bx) = ((self.lo[0] - ox) * ix, (self.hi[0] - ox) * ix);
-        let (ay, by) = ((self.lo[1] - oy) * iy, (self.hi[1] - oy) * iy);
-        let (az, bz) = ((self.lo[2] - oz) * iz, (self.hi[2] - oz) * iz);
-        let near = ax.min(bx).max(ay.min(by)).max(az.min(bz)).max(Vec4::ZERO);
-        let far = ax.max(bx).min(ay.max(by)).min(az.max(bz)).min(Vec4::splat(t_max)) * scale;
-        (near.cmple(far).bitmask() & self.valid, near)
+        let t_max = Vec4::splat(t_max);
+        let half = |h: usize| {
+            let (ax, bx) = ((self.lo[0][h] - ox) * ix, (self.hi[0][h] - ox) * ix);
+            let (ay, by) = ((self.lo[1][h] - oy) * iy, (self.hi[1][h] - oy) * iy);
+            let (az, bz) = ((self.lo[2][h] - oz) * iz, (self.hi[2][h] - oz) * iz);
+            let near = ax.min(bx).max(ay.min(by)).max(az.min(bz)).max(Vec4::ZERO);
+            let far = ax.max(bx).min(ay.max(by)).min(az.max(bz)).min(t_max) * scale;
+            (near.cmple(far).bitmask(), near)
+        };
+        let ((m0, n0), (m1, n1)) = (half(0), half(1));
+        let (n0, n1) = (n0.to_array(), n1.to_array());
+        let near = std::array::from_fn(|k| if k < 4 { n0[k] } else { n1[k - 4] });
+        ((m0 | m1 << 4) & self.valid, near)
+    }
+}
+
+impl WideNode {
+    /// [`WideNode::hits`] with one 256-bit operation per step: the same IEEE
+    /// operations on the same operands (min/max with `minps`/`maxps`
+    /// operand order), so the same mask and entry distances bit for bit.
+    /// Callers must have checked the processor's features
+    /// (`render::v3_enabled`): calling it is `unsafe` outside such code.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    #[inline]
+    pub fn hits_avx(&self, rb: &RayBoxes, t_max: f32, scale: f32) -> (u32, [f32; WIDTH]) {
+        use std::arch::x86_64::*;
+        let lanes = |h: &[Vec4; 2]| _mm256_set_m128(h[1].into(), h[0].into());
+        let (o, inv) = (rb.o, rb.inv_d);
+        let (ox, oy, oz) = (_mm256_set1_ps(o.x), _mm256_set1_ps(o.y), _mm256_set1_ps(o.z));
+        let (ix, iy, iz) = (_mm256_set1_ps(inv.x), _mm256_set1_ps(inv.y), _mm256_set1_ps(inv.z));
+        let ax = _mm256_mul_ps(_mm256_sub_ps(lanes(&self.lo[0]), ox), ix);
+        let bx = _mm256_mul_ps(_mm256_sub_ps(lanes(&self.hi[0]), ox), ix);
+        let ay = _mm256_mul_ps(_mm256_sub_ps(lanes(&self.lo[1]), oy), iy);
+        let by = _mm256_mul_ps(_mm256_sub_ps(lanes(&self.hi[1]), oy), iy);
+        let az = _mm256_mul_ps(_mm256_sub_ps(lanes(&self.lo[2]), oz), iz);
+        let bz = _mm256_mul_ps(_mm256_sub_ps(lanes(&self.hi[2]), oz), iz);
+        let near = _mm256_max_ps(
+            _mm256_max_ps(_mm256_max_ps(_mm256_min_ps(ax, bx), _mm256_min_ps(ay, by)), _mm256_min_ps(az, bz)),
+            _mm256_setzero_ps(),
+        );
+        let far = _mm256_min_ps(
+            _mm256_min_ps(_mm256_min_ps(_mm256_max_ps(ax, bx), _mm256_max_ps(ay, by)), _mm256_max_ps(az, bz)),
+            _mm256_set1_ps(t_max),
+        );
+        let far = _mm256_mul_ps(far, _mm256_set1_ps(scale));
+        let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
+        let (n0, n1) = (Vec4::from(_mm256_castps256_ps128(near)), Vec4::from(_mm256_extractf128_ps::<1>(near)));
+        let (n0, n1) = (n0.to_array(), n1.to_array());
+        (mask & self.valid, std::array::from_fn(|k| if k < 4 { n0[k] } else { n1[k - 4] }))
     }
 }
 
@@ -126,7 +176,8 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
     let mut stack = vec![(0usize, 0usize)];
     while let Some((b, slot)) = stack.pop() {
         let n = &nodes[b];
-        let mut kids = [b + 1, n.offset() as usize, 0, 0];
+        let mut kids = [0usize; WIDTH];
+        (kids[0], kids[1]) = (b + 1, n.offset() as usize);
         let mut len = 2;
         while len < WIDTH {
             // Open the interior child with the largest area (the last of
@@ -166,8 +217,9 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
                 stack.push((c, w.index[k] as usize));
             }
         }
-        w.lo = lo.map(Vec4::from_array);
-        w.hi = hi.map(Vec4::from_array);
+        let halves = |v: [f32; WIDTH]| [Vec4::new(v[0], v[1], v[2], v[3]), Vec4::new(v[4], v[5], v[6], v[7])];
+        w.lo = lo.map(halves);
+        w.hi = hi.map(halves);
         wide[slot] = w;
     }
     (wide, None)

@@ -200,6 +200,13 @@ fn render_row(ctx: &RowContext, mut row: FilmRow) {
     ctx.rays.fetch_add(counts.total(), Ordering::Relaxed);
 }
 
+/// True when [`Isa::detect`] chooses x86-64-v3 (checked once per process):
+/// the BVH traversal then runs its copy compiled for it.
+pub(crate) fn v3_enabled() -> bool {
+    static ENABLED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ENABLED.get_or_init(|| Isa::detect() == Isa::X86_64V3)
+}
+
 /// Instruction set the render loop runs with, detected once per render.
 ///
 /// The portable build targets baseline x86-64 (SSE2). On a processor with
