@@ -7,8 +7,10 @@
 //! Data flows one way: [`scene::load`] parses a file into a plain
 //! [`scene::Scene`]; [`accel::Bvh`] and the integrators borrow it; the
 //! [`film::Film`] collects samples and [`image`] writes them out.
-// One audited `unsafe` block exists: the call of the render loop compiled
-// for x86-64-v3 after run-time feature detection (`render::Isa`).
+// Audited `unsafe` exists only for run-time instruction-set dispatch: the
+// calls of the render loop and the BVH traversal compiled for x86-64-v3,
+// and of the 256-bit node test inside the latter, all after feature
+// detection (`render::Isa`, `render::v3_enabled`).
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is the idiom that also rejects NaN; we use it on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
