@@ -38,33 +38,6 @@ fn rays_per_s(rays: &[Ray], kernels: &[Pass]) -> Vec<f64> {
         .collect()
 }
 
-/// One pass of closest-hit queries, compiled for x86-64-v3 as the
-/// renderer's dispatched row loop is (`render::Isa`).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-fn closest_v3(bvh: &Bvh, rays: &[Ray]) -> u32 {
-    rays.iter().map(|r| bvh.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum()
-}
-
-/// One pass of any-hit queries, compiled for x86-64-v3.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-fn any_v3(bvh: &Bvh, rays: &[Ray], t_max: f32) -> u32 {
-    rays.iter().map(|r| bvh.occluded(black_box(r), t_max) as u32).sum()
-}
-
-/// True when this processor runs the x86-64-v3 passes.
-fn has_v3() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        eclat::render::Isa::detect() == eclat::render::Isa::X86_64V3
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// Shortest of three runs of `f`, in milliseconds.
 fn best_ms<T>(mut f: impl FnMut() -> (T, Duration)) -> (T, f64) {
     let mut best = f();
@@ -164,11 +137,16 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
     let robust = scene(EmbreeOptions { robust: true, ..Default::default() });
     // Embree limited to AVX2, the instruction set of Eclat's x86-64-v3 code.
     let avx2 = scene(EmbreeOptions { max_isa: Some(EmbreeIsa::Avx2), ..Default::default() });
-    let v3 = has_v3();
+    // `Bvh::intersect` / `occluded` run their x86-64-v3 copy where the
+    // processor has it (`ECLAT_ISA=baseline` measures the portable copy).
+    let eclat_label = match eclat::render::Isa::detect() {
+        eclat::render::Isa::X86_64V3 => "eclat (x86-64-v3)",
+        eclat::render::Isa::Baseline => "eclat (baseline x86-64)",
+    };
 
-    let mut kernels: Vec<(&str, Pass, Pass)> = vec![
+    let kernels: Vec<(&str, Pass, Pass)> = vec![
         (
-            "eclat (baseline x86-64)",
+            eclat_label,
             Box::new(|rs: &[Ray]| rs.iter().map(|r| bvh.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum()),
             Box::new(|rs: &[Ray]| rs.iter().map(|r| bvh.occluded(black_box(r), t_max) as u32).sum()),
         ),
@@ -192,20 +170,6 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
             Box::new(|rs: &[Ray]| rs.iter().map(|r| avx2.occluded(black_box(r), t_max) as u32).sum()),
         ),
     ];
-    #[cfg(target_arch = "x86_64")]
-    if v3 {
-        kernels.insert(
-            1,
-            (
-                "eclat (x86-64-v3)",
-                // SAFETY: `has_v3` checked that the processor has every
-                // feature the two passes are compiled with.
-                Box::new(|rs: &[Ray]| unsafe { closest_v3(bvh, rs) }),
-                // SAFETY: as above.
-                Box::new(|rs: &[Ray]| unsafe { any_v3(bvh, rs, t_max) }),
-            ),
-        );
-    }
     let labels: Vec<&str> = kernels.iter().map(|k| k.0).collect();
     let (closest, any): (Vec<Pass>, Vec<Pass>) = kernels.into_iter().map(|k| (k.1, k.2)).unzip();
     let (c, a) = (rays_per_s(rays, &closest), rays_per_s(rays, &any));

@@ -255,9 +255,9 @@ struct LeafRef {
     mask: u32,
 }
 
-/// The set bits of a four-lane `mask` (child slots of a wide node, lanes of
-/// a triangle block), ascending. The `& 3` lets the compiler drop the
-/// bounds checks of the lane arrays these index.
+/// The set bits of a lane `mask` (the eight child slots of a wide node, the
+/// four lanes of a triangle block), ascending. The `& 7` lets the compiler
+/// drop the bounds checks of the lane arrays these index.
 #[inline(always)]
 fn lanes(mut mask: u32) -> impl Iterator<Item = usize> {
     std::iter::from_fn(move || {

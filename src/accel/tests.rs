@@ -360,9 +360,14 @@ fn watertight_cube() {
 }
 
 #[test]
+#[cfg(target_arch = "x86_64")]
 fn portable_and_v3_traversal_agree_bit_for_bit() {
     // `Bvh::intersect` / `occluded` run the x86-64-v3 copy where the
     // processor has it; the portable copy must give the very same answers.
+    if !crate::render::v3_enabled() {
+        eprintln!("only the portable traversal runs on this processor; nothing to compare");
+        return;
+    }
     let mut rng = Rng(11);
     let tris = soup(&mut rng, 5_000, 10.0, 0.8);
     let bvh = Bvh::build(&tris);
@@ -370,15 +375,11 @@ fn portable_and_v3_traversal_agree_bit_for_bit() {
     for k in 0..4000 {
         let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
         let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
-        let portable = bvh.intersect_isa::<false>(&r, t_max);
-        assert_eq!(bits(bvh.intersect(&r, t_max)), bits(portable), "ray {k}");
-        assert_eq!(bvh.occluded(&r, t_max), bvh.occluded_isa::<false>(&r, t_max), "ray {k}");
-        #[cfg(target_arch = "x86_64")]
-        if crate::render::v3_enabled() {
-            #[allow(unsafe_code)]
-            // SAFETY: checked just above.
-            let v3 = unsafe { bvh.intersect_v3(&r, t_max) };
-            assert_eq!(bits(v3), bits(portable), "ray {k}");
-        }
+        #[allow(unsafe_code)]
+        // SAFETY: `v3_enabled` holds (checked above).
+        let (v3_hit, v3_any) = unsafe { (bvh.intersect_v3(&r, t_max), bvh.occluded_v3(&r, t_max)) };
+        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false>(&r, t_max)), "ray {k}");
+        assert_eq!(v3_any, bvh.occluded_isa::<false>(&r, t_max), "ray {k}");
+        assert_eq!(bits(bvh.intersect(&r, t_max)), bits(v3_hit), "ray {k}: the public query runs the v3 copy");
     }
 }

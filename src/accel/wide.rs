@@ -83,13 +83,9 @@ impl WideNode {
             (near.cmple(far).bitmask(), near)
         };
         let ((m0, n0), (m1, n1)) = (half(0), half(1));
-        let (n0, n1) = (n0.to_array(), n1.to_array());
-        let near = std::array::from_fn(|k| if k < 4 { n0[k] } else { n1[k - 4] });
-        ((m0 | m1 << 4) & self.valid, near)
+        ((m0 | m1 << 4) & self.valid, join(n0, n1))
     }
-}
 
-impl WideNode {
     /// [`WideNode::hits`] with one 256-bit operation per step: the same IEEE
     /// operations on the same operands (min/max with `minps`/`maxps`
     /// operand order), so the same mask and entry distances bit for bit.
@@ -121,9 +117,15 @@ impl WideNode {
         let far = _mm256_mul_ps(far, _mm256_set1_ps(scale));
         let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
         let (n0, n1) = (Vec4::from(_mm256_castps256_ps128(near)), Vec4::from(_mm256_extractf128_ps::<1>(near)));
-        let (n0, n1) = (n0.to_array(), n1.to_array());
-        (mask & self.valid, std::array::from_fn(|k| if k < 4 { n0[k] } else { n1[k - 4] }))
+        (mask & self.valid, join(n0, n1))
     }
+}
+
+/// The eight lanes of two four-lane halves.
+#[inline(always)]
+fn join(lo: Vec4, hi: Vec4) -> [f32; WIDTH] {
+    let (lo, hi) = (lo.to_array(), hi.to_array());
+    std::array::from_fn(|k| if k < 4 { lo[k] } else { hi[k - 4] })
 }
 
 /// Surface area of a binary node's box (the collapse heuristic).

@@ -95,19 +95,19 @@ pub fn render(scene: &Scene, options: &RenderOptions, progress: &dyn Progress) -
 
 /// Renders with an already built [`World`] (reuse it across renders).
 pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progress) -> (Film, RenderStats) {
-    render_world_isa(world, options, progress, Isa::detect())
+    render_world_isa(world, options, progress, Isa::X86_64V3)
 }
 
-/// [`render_world`] with the sampling loop compiled for `isa`, which must be
-/// [`Isa::Baseline`] or what [`Isa::detect`] returned (anything else falls
-/// back to the baseline loop). For tests and benchmarks.
+/// [`render_world`] with the sampling loop compiled for `isa`; the baseline
+/// loop when `isa` is not what [`Isa::detect`] chose for this process
+/// (checked once, `v3_enabled`). For tests and benchmarks.
 pub fn render_world_isa(
     world: &World,
     options: &RenderOptions,
     progress: &dyn Progress,
     isa: Isa,
 ) -> (Film, RenderStats) {
-    let isa = if isa == Isa::detect() { isa } else { Isa::Baseline };
+    let isa = if isa == Isa::X86_64V3 && v3_enabled() { isa } else { Isa::Baseline };
     let scene = world.scene;
     let full = (scene.film.xresolution, scene.film.yresolution);
     let mut film = Film::new(full, options.bounds, neumann_layer_names(options.neumann_layers));
@@ -260,9 +260,9 @@ impl Isa {
         match self {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the only caller, `render_world_isa`, passes
-            // `X86_64V3` only when `Isa::detect` returned it, that is after
-            // checking that the processor has every feature the variant is
-            // compiled with.
+            // `X86_64V3` only when `v3_enabled` holds, that is after checking
+            // that the processor has every feature the variant is compiled
+            // with.
             Isa::X86_64V3 => unsafe { render_row_x86_64_v3(ctx, row) },
             _ => render_row(ctx, row),
         }
