@@ -37,6 +37,17 @@ const ONE_AXIS: usize = 1024;
 const C_TRAV: f32 = 1.5;
 /// SAH cost of one triangle test.
 const C_TRI: f32 = 1.0;
+/// A node of at most [`MAX_LEAF`] triangles whose boxes' areas add up to at
+/// least this multiple of its box's area is made a leaf without binning:
+/// overlapping pieces of one surface, which the wide collapse would merge
+/// back into one leaf (`wide::MERGE_AREA_RATIO`) after the builder had split
+/// them. Measured (callgrind): on the 1M-triangle sphere 1.4 saves 6.9 % of
+/// the build's instructions (0.8 saved 12 %, 1.2 saved 11 %) with the same
+/// closest-hit instructions per ray; on the Cornell box, where walls meet at
+/// right angles, 1.4 leaves the render's tree and instruction count as they
+/// were, while 1.3 made the render 12 % and 1.2 and below 13–14 % more
+/// expensive.
+const EARLY_LEAF_RATIO: f32 = 1.4;
 /// Subtrees at least this large are built in parallel.
 const PAR_SPLIT: usize = 4096;
 /// Nodes at least this large are binned in parallel chunks of this size.
@@ -213,7 +224,7 @@ pub(super) fn build(triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, Aabb) {
     } else {
         triangles.iter().enumerate().filter_map(valid).collect()
     };
-    build_refs(refs)
+    build_refs::<true>(refs)
 }
 
 /// Builds a tree over boxes (any primitive type); boxes that are empty or
@@ -225,17 +236,19 @@ pub(super) fn build_boxes(boxes: &[Aabb]) -> (Vec<Node>, Vec<u32>, Aabb) {
         .filter(|(_, b)| b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all())
         .map(|(i, b)| Ref::from_box(b, i as u32))
         .collect();
-    build_refs(refs)
+    build_refs::<false>(refs)
 }
 
-fn build_refs(mut refs: Vec<Ref>) -> (Vec<Node>, Vec<u32>, Aabb) {
+/// `MERGE`: triangles, whose small coherent nodes become leaves at once
+/// (see [`choose_split`]).
+fn build_refs<const MERGE: bool>(mut refs: Vec<Ref>) -> (Vec<Node>, Vec<u32>, Aabb) {
     if refs.is_empty() {
         return (Vec::new(), Vec::new(), Aabb::EMPTY);
     }
     // Typical SAH trees with small leaves have about n nodes.
     let mut nodes = Vec::with_capacity(refs.len() + refs.len() / 4);
     let ext = extent(&refs);
-    build_rec(&mut refs, 0, 0, ext, &mut nodes);
+    build_rec::<MERGE>(&mut refs, 0, 0, ext, &mut nodes);
     nodes.shrink_to_fit();
     let prims = refs.iter().map(Ref::id).collect();
     (nodes, prims, ext.bounds.aabb())
@@ -257,11 +270,11 @@ fn node(b: &Box4, offset: usize, meta: u32) -> Node {
 /// Builds the subtree over `refs` (which start at `first` in the global
 /// reference array and have extent `ext`), appending its nodes to `nodes`
 /// in depth-first order. Interior offsets are indices into `nodes`.
-fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &mut Vec<Node>) {
+fn build_rec<const MERGE: bool>(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &mut Vec<Node>) {
     let n = refs.len();
     let me = nodes.len();
     nodes.push(node(&ext.bounds, first, (n as u32) << 2));
-    let (axis, mid, lext, rext) = match choose_split(refs, &ext, depth) {
+    let (axis, mid, lext, rext) = match choose_split::<MERGE>(refs, &ext, depth) {
         Split::Leaf => return,
         Split::Sah { axis, bin, nb } => {
             let binner = Binner::new(&ext.cbounds, nb);
@@ -278,11 +291,11 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
     };
     let (left, right) = refs.split_at_mut(mid);
     let second = if n >= PAR_SPLIT {
-        build_children_par(left, right, first, depth, (lext, rext), nodes)
+        build_children_par::<MERGE>(left, right, first, depth, (lext, rext), nodes)
     } else {
-        build_rec(left, first, depth + 1, lext, nodes);
+        build_rec::<MERGE>(left, first, depth + 1, lext, nodes);
         let base = nodes.len();
-        build_rec(right, first + mid, depth + 1, rext, nodes);
+        build_rec::<MERGE>(right, first + mid, depth + 1, rext, nodes);
         base
     };
     nodes[me] = node(&ext.bounds, second, axis as u32);
@@ -293,7 +306,7 @@ fn build_rec(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &
 /// left one when it runs after it (always, on one thread), else (stolen by
 /// another thread) into its own vector that is appended afterwards: the
 /// same nodes either way.
-fn build_children_par(
+fn build_children_par<const MERGE: bool>(
     left: &mut [Ref],
     right: &mut [Ref],
     first: usize,
@@ -307,18 +320,18 @@ fn build_children_par(
     let ((), right_nodes) = rayon::join(
         || {
             let mut g = shared.lock().unwrap();
-            build_rec(left, first, depth + 1, lext, g.1);
+            build_rec::<MERGE>(left, first, depth + 1, lext, g.1);
             g.0 = Some(g.1.len());
         },
         || {
             if let Ok(mut g) = shared.try_lock() {
                 if g.0.is_some() {
-                    build_rec(right, first + mid, depth + 1, rext, g.1);
+                    build_rec::<MERGE>(right, first + mid, depth + 1, rext, g.1);
                     return None;
                 }
             }
             let mut own = Vec::with_capacity(right.len() + right.len() / 4);
-            build_rec(right, first + mid, depth + 1, rext, &mut own);
+            build_rec::<MERGE>(right, first + mid, depth + 1, rext, &mut own);
             Some(own)
         },
     );
@@ -520,10 +533,20 @@ fn ceil_log2(n: usize) -> usize {
 }
 
 /// Chooses how to split a node of `refs`, or to make it a leaf.
-fn choose_split(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
+///
+/// With `MERGE` (triangles), a node of at most [`MAX_LEAF`] references whose
+/// boxes' areas add up to at least [`EARLY_LEAF_RATIO`] times its own box's
+/// area is a leaf without a split (see there).
+fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
     let n = refs.len();
     if n <= 1 {
         return Split::Leaf;
+    }
+    if MERGE && n <= MAX_LEAF {
+        let sum: f32 = refs.iter().map(|r| Box4 { min: r.lo, max: r.hi }.half_area()).sum();
+        if sum >= EARLY_LEAF_RATIO * ext.bounds.half_area() {
+            return Split::Leaf;
+        }
     }
     let cext = ext.cbounds.max - ext.cbounds.min;
     let largest = if cext.x >= cext.y && cext.x >= cext.z {
