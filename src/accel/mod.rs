@@ -586,11 +586,10 @@ impl Bvh {
         accept: &mut F,
     ) {
         let block = &self.blocks[c.block as usize];
-        let candidates = block.candidates::<K>(wr, c.mask);
+        let (candidates, sheared) = block.candidates::<K>(wr, c.mask);
         // Ascending lanes: the scalar test sees the triangles in slot order.
         for j in lanes(candidates) {
-            let [v0, v1, v2] = block.tri(j);
-            if let Some((t, b1, b2)) = wr.hit::<K>(*best_t, v0, v1, v2) {
+            if let Some((t, b1, b2)) = wr.hit_lane(*best_t, &sheared, j) {
                 let prim = block.prim[j];
                 if accept(t, b1, b2, prim) {
                     *best_t = t;
@@ -610,10 +609,9 @@ impl Bvh {
         accept: &mut F,
     ) -> bool {
         let block = &self.blocks[c.block as usize];
-        let candidates = block.candidates::<K>(wr, c.mask);
+        let (candidates, sheared) = block.candidates::<K>(wr, c.mask);
         for j in lanes(candidates) {
-            let [v0, v1, v2] = block.tri(j);
-            if wr.hit::<K>(t_max, v0, v1, v2).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.prim[j])) {
+            if wr.hit_lane(t_max, &sheared, j).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.prim[j])) {
                 return true;
             }
         }

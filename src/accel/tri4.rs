@@ -4,12 +4,13 @@
 //!
 //! Traversal first runs the edge-function part of the watertight test on all
 //! four lanes at once ([`WatertightRay::candidates4`]), which rejects most
-//! triangles a ray passes by, and then runs the full scalar test only on the
-//! lanes that survive. The SIMD pass performs exactly the scalar test's `f32`
-//! operations, so the answers are bit-identical to testing every triangle
-//! with the scalar test.
+//! triangles a ray passes by, and then finishes the scalar test only on the
+//! lanes that survive, from the sheared vertices and edge values of the SIMD
+//! pass ([`WatertightRay::hit_lane`]). The SIMD pass performs exactly the
+//! scalar test's `f32` operations, so the answers are bit-identical to
+//! testing every triangle with the scalar test.
 
-use crate::geometry::intersect::WatertightRay;
+use crate::geometry::intersect::{Sheared4, WatertightRay};
 use crate::math::{Vec3, Vec4};
 
 /// Up to four triangles, structure of arrays.
@@ -38,18 +39,13 @@ impl TriBlock {
         self.prim[j] = prim;
     }
 
-    /// The vertices of lane `j`.
+    /// Bit mask of the lanes among `mask` that `wr` may hit (the others
+    /// certainly miss), and the sheared lanes that finish the test
+    /// ([`WatertightRay::hit_lane`]).
     #[inline(always)]
-    pub fn tri(&self, j: usize) -> [Vec3; 3] {
-        let v = &self.v;
-        [0, 1, 2].map(|k| Vec3::new(v[k][0][j], v[k][1][j], v[k][2][j]))
-    }
-
-    /// Bit mask of the lanes among `mask` that `wr` may hit: the others
-    /// certainly miss.
-    #[inline(always)]
-    pub fn candidates<const K: usize>(&self, wr: &WatertightRay, mask: u32) -> u32 {
-        wr.candidates4::<K>(&self.v) & mask
+    pub fn candidates<const K: usize>(&self, wr: &WatertightRay, mask: u32) -> (u32, Sheared4) {
+        let (m, sheared) = wr.candidates4::<K>(&self.v);
+        (m & mask, sheared)
     }
 }
 

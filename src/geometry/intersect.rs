@@ -49,6 +49,16 @@ pub(crate) struct WatertightRay {
     ady: f32,
 }
 
+/// Four triangles translated to the ray origin, permuted and sheared
+/// (lane `j` is triangle `j`): `x`, `y` and the unscaled `z` of each vertex
+/// and the three `f32` edge functions, as [`WatertightRay::hit`] computes them.
+pub(crate) struct Sheared4 {
+    x: [Vec4; 3],
+    y: [Vec4; 3],
+    z: [Vec4; 3],
+    e: [Vec4; 3],
+}
+
 /// Cyclic permutation moving component `K` to `z` (`kx = K+1`, `ky = K+2`).
 /// Being a rotation it preserves orientation; `K` is a compile-time constant
 /// so the hot loop has no per-vertex branching.
@@ -104,9 +114,19 @@ impl WatertightRay {
         // for both triangles (commutative products, symmetric rounding); when
         // one is zero the three are recomputed in f64, where the products of
         // f32 values are exact, so the sign is exact (Woop et al. §3.3).
-        let mut e0 = x1 * y2 - y1 * x2;
-        let mut e1 = x2 * y0 - y2 * x0;
-        let mut e2 = x0 * y1 - y0 * x1;
+        let e0 = x1 * y2 - y1 * x2;
+        let e1 = x2 * y0 - y2 * x0;
+        let e2 = x0 * y1 - y0 * x1;
+        self.hit_sheared(t_max, [x0, x1, x2], [y0, y1, y2], [p0.z, p1.z, p2.z], [e0, e1, e2])
+    }
+
+    /// The rest of [`WatertightRay::hit`] from the sheared vertices
+    /// (`x`, `y`; `z` unscaled, in the permuted frame) and their `f32` edge
+    /// functions `e`.
+    #[inline(always)]
+    fn hit_sheared(&self, t_max: f32, x: [f32; 3], y: [f32; 3], z: [f32; 3], e: [f32; 3]) -> Option<(f32, f32, f32)> {
+        let ([x0, x1, x2], [y0, y1, y2], [e0, e1, e2]) = (x, y, e);
+        let (mut e0, mut e1, mut e2) = (e0, e1, e2);
         if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
             let (dx0, dy0, dx1, dy1, dx2, dy2) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64, x2 as f64, y2 as f64);
             e0 = (dx1 * dy2 - dy1 * dx2) as f32;
@@ -121,7 +141,7 @@ impl WatertightRay {
         if det == 0.0 {
             return None;
         }
-        let (z0, z1, z2) = (p0.z * self.sz, p1.z * self.sz, p2.z * self.sz);
+        let (z0, z1, z2) = (z[0] * self.sz, z[1] * self.sz, z[2] * self.sz);
         let t_scaled = e0 * z0 as f64 + e1 * z1 as f64 + e2 * z2 as f64;
         let inv_det = 1.0 / det;
         let t = (t_scaled * inv_det) as f32;
@@ -167,8 +187,11 @@ impl WatertightRay {
     /// of `hit`, have mixed signs and none is zero (`hit` rejects those
     /// without its `f64` fallback); the result of `hit` on the remaining
     /// lanes decides.
+    ///
+    /// Also returns the sheared vertices and edge values, from which
+    /// [`WatertightRay::hit_lane`] finishes the test of one lane.
     #[inline(always)]
-    pub(crate) fn candidates4<const K: usize>(&self, v: &[[Vec4; 3]; 3]) -> u32 {
+    pub(crate) fn candidates4<const K: usize>(&self, v: &[[Vec4; 3]; 3]) -> (u32, Sheared4) {
         debug_assert_eq!(K, self.kz);
         // Axes of the permuted frame (see `permute`).
         let (kx, ky, kz) = match K {
@@ -181,11 +204,11 @@ impl WatertightRay {
         let (sx, sy) = (Vec4::splat(self.sx), Vec4::splat(self.sy));
         let xy = |vk: &[Vec4; 3]| {
             let (px, py, pz) = (vk[kx] - ox, vk[ky] - oy, vk[kz] - oz);
-            (px + sx * pz, py + sy * pz)
+            (px + sx * pz, py + sy * pz, pz)
         };
-        let (x0, y0) = xy(&v[0]);
-        let (x1, y1) = xy(&v[1]);
-        let (x2, y2) = xy(&v[2]);
+        let (x0, y0, z0) = xy(&v[0]);
+        let (x1, y1, z1) = xy(&v[1]);
+        let (x2, y2, z2) = xy(&v[2]);
         let e0 = x1 * y2 - y1 * x2;
         let e1 = x2 * y0 - y2 * x0;
         let e2 = x0 * y1 - y0 * x1;
@@ -193,7 +216,18 @@ impl WatertightRay {
         let neg = e0.cmplt(z) | e1.cmplt(z) | e2.cmplt(z);
         let pos = e0.cmpgt(z) | e1.cmpgt(z) | e2.cmpgt(z);
         let zero = e0.cmpeq(z) | e1.cmpeq(z) | e2.cmpeq(z);
-        (!(neg & pos) | zero).bitmask()
+        let sheared = Sheared4 { x: [x0, x1, x2], y: [y0, y1, y2], z: [z0, z1, z2], e: [e0, e1, e2] };
+        ((!(neg & pos) | zero).bitmask(), sheared)
+    }
+
+    /// [`WatertightRay::hit`] on lane `j` (0..4) of the triangles whose
+    /// sheared vertices [`WatertightRay::candidates4`] computed: the same
+    /// `f32` values, so the same answer bit for bit, without gathering and
+    /// transforming the vertices again.
+    #[inline(always)]
+    pub(crate) fn hit_lane(&self, t_max: f32, s: &Sheared4, j: usize) -> Option<(f32, f32, f32)> {
+        let lane = |v: &[Vec4; 3]| v.map(|c| c.to_array()[j & 3]);
+        self.hit_sheared(t_max, lane(&s.x), lane(&s.y), lane(&s.z), lane(&s.e))
     }
 
     /// Runtime-dispatched [`WatertightRay::hit`].
