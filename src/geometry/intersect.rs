@@ -117,17 +117,23 @@ impl WatertightRay {
         let e0 = x1 * y2 - y1 * x2;
         let e1 = x2 * y0 - y2 * x0;
         let e2 = x0 * y1 - y0 * x1;
-        self.hit_sheared(t_max, [x0, x1, x2], [y0, y1, y2], [p0.z, p1.z, p2.z], [e0, e1, e2])
+        self.hit_sheared(t_max, || ([x0, x1, x2], [y0, y1, y2]), [p0.z, p1.z, p2.z], [e0, e1, e2])
     }
 
-    /// The rest of [`WatertightRay::hit`] from the sheared vertices
-    /// (`x`, `y`; `z` unscaled, in the permuted frame) and their `f32` edge
-    /// functions `e`.
+    /// The rest of [`WatertightRay::hit`] from the sheared vertices (`xy`
+    /// gives their `x` and `y`, needed only in the rare cases; `z` unscaled,
+    /// in the permuted frame) and their `f32` edge functions `e`.
     #[inline(always)]
-    fn hit_sheared(&self, t_max: f32, x: [f32; 3], y: [f32; 3], z: [f32; 3], e: [f32; 3]) -> Option<(f32, f32, f32)> {
-        let ([x0, x1, x2], [y0, y1, y2], [e0, e1, e2]) = (x, y, e);
-        let (mut e0, mut e1, mut e2) = (e0, e1, e2);
+    fn hit_sheared(
+        &self,
+        t_max: f32,
+        xy: impl Fn() -> ([f32; 3], [f32; 3]),
+        z: [f32; 3],
+        e: [f32; 3],
+    ) -> Option<(f32, f32, f32)> {
+        let [mut e0, mut e1, mut e2] = e;
         if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+            let ([x0, x1, x2], [y0, y1, y2]) = xy();
             let (dx0, dy0, dx1, dy1, dx2, dy2) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64, x2 as f64, y2 as f64);
             e0 = (dx1 * dy2 - dy1 * dx2) as f32;
             e1 = (dx2 * dy0 - dy2 * dx0) as f32;
@@ -161,6 +167,7 @@ impl WatertightRay {
         let min_z = z0.min(z1).min(z2) as f64;
         let delta_z = gamma(3) * max_z;
         if min_z <= delta_z {
+            let ([x0, x1, x2], [y0, y1, y2]) = xy();
             let max_x = x0.abs().max(x1.abs()).max(x2.abs()) as f64;
             let max_y = y0.abs().max(y1.abs()).max(y2.abs()) as f64;
             let delta_x = gamma(5) * (max_x + self.adx as f64 * max_z);
@@ -227,7 +234,7 @@ impl WatertightRay {
     #[inline(always)]
     pub(crate) fn hit_lane(&self, t_max: f32, s: &Sheared4, j: usize) -> Option<(f32, f32, f32)> {
         let lane = |v: &[Vec4; 3]| v.map(|c| c.to_array()[j & 3]);
-        self.hit_sheared(t_max, lane(&s.x), lane(&s.y), lane(&s.z), lane(&s.e))
+        self.hit_sheared(t_max, || (lane(&s.x), lane(&s.y)), lane(&s.z), lane(&s.e))
     }
 
     /// Runtime-dispatched [`WatertightRay::hit`].
