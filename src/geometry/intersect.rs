@@ -117,14 +117,18 @@ impl WatertightRay {
         let e0 = x1 * y2 - y1 * x2;
         let e1 = x2 * y0 - y2 * x0;
         let e2 = x0 * y1 - y0 * x1;
-        self.hit_sheared(t_max, || ([x0, x1, x2], [y0, y1, y2]), [p0.z, p1.z, p2.z], [e0, e1, e2])
+        self.hit_sheared::<false>(t_max, || ([x0, x1, x2], [y0, y1, y2]), [p0.z, p1.z, p2.z], [e0, e1, e2])
     }
 
     /// The rest of [`WatertightRay::hit`] from the sheared vertices (`xy`
     /// gives their `x` and `y`, needed only in the rare cases; `z` unscaled,
     /// in the permuted frame) and their `f32` edge functions `e`.
+    ///
+    /// `PRETESTED`: `e` passed the sign test of
+    /// [`WatertightRay::candidates4`] (no mixed signs unless one is zero),
+    /// so the sign test is needed only after the `f64` recomputation.
     #[inline(always)]
-    fn hit_sheared(
+    fn hit_sheared<const PRETESTED: bool>(
         &self,
         t_max: f32,
         xy: impl Fn() -> ([f32; 3], [f32; 3]),
@@ -132,14 +136,15 @@ impl WatertightRay {
         e: [f32; 3],
     ) -> Option<(f32, f32, f32)> {
         let [mut e0, mut e1, mut e2] = e;
-        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        let recomputed = e0 == 0.0 || e1 == 0.0 || e2 == 0.0;
+        if recomputed {
             let ([x0, x1, x2], [y0, y1, y2]) = xy();
             let (dx0, dy0, dx1, dy1, dx2, dy2) = (x0 as f64, y0 as f64, x1 as f64, y1 as f64, x2 as f64, y2 as f64);
             e0 = (dx1 * dy2 - dy1 * dx2) as f32;
             e1 = (dx2 * dy0 - dy2 * dx0) as f32;
             e2 = (dx0 * dy1 - dy0 * dx1) as f32;
         }
-        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        if (recomputed || !PRETESTED) && (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
             return None;
         }
         let (e0, e1, e2) = (e0 as f64, e1 as f64, e2 as f64);
@@ -230,11 +235,12 @@ impl WatertightRay {
     /// [`WatertightRay::hit`] on lane `j` (0..4) of the triangles whose
     /// sheared vertices [`WatertightRay::candidates4`] computed: the same
     /// `f32` values, so the same answer bit for bit, without gathering and
-    /// transforming the vertices again.
+    /// transforming the vertices again. `j` must be one of the lanes
+    /// `candidates4` returned (their sign test is then skipped).
     #[inline(always)]
     pub(crate) fn hit_lane(&self, t_max: f32, s: &Sheared4, j: usize) -> Option<(f32, f32, f32)> {
         let lane = |v: &[Vec4; 3]| v.map(|c| c.to_array()[j & 3]);
-        self.hit_sheared(t_max, || (lane(&s.x), lane(&s.y)), lane(&s.z), lane(&s.e))
+        self.hit_sheared::<true>(t_max, || (lane(&s.x), lane(&s.y)), lane(&s.z), lane(&s.e))
     }
 
     /// Runtime-dispatched [`WatertightRay::hit`].
