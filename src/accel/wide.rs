@@ -9,9 +9,10 @@
 //! Cornell-box render a closest-hit ray takes 1.38 node steps (3.41 with
 //! four-wide nodes, about ten binary pair nodes before those).
 //!
-//! The collapse repeatedly opens the interior child with the largest surface
-//! area until a node has eight children (or only leaves are left); small
-//! coherent subtrees (at most four triangles) become single leaves.
+//! The collapse chooses each node's children by a dynamic programme over the
+//! binary tree that minimises the total surface area of the wide nodes
+//! ([`plan`]); small coherent subtrees (at most four triangles) become
+//! single leaves.
 
 use super::{Node, RayBoxes};
 use crate::math::Vec4;
@@ -134,6 +135,84 @@ fn area(n: &Node) -> f32 {
     d.x * d.y + d.y * d.z + d.z * d.x
 }
 
+/// The collapse's choices for one binary node: the least cost (total
+/// surface area of the wide nodes) of covering its subtree with at most
+/// `j + 1` children of a wide node, and how.
+#[derive(Clone, Copy)]
+struct Plan {
+    /// `cost[j]`: with at most `j + 1` children.
+    cost: [f32; WIDTH],
+    /// `take[j]`: `(0, 0)` when the node itself is the one child (a leaf, or
+    /// a wide node of its own), else the numbers of children given to its
+    /// left and right binary children.
+    take: [(u8, u8); WIDTH],
+    /// How a wide node made from this one shares its `WIDTH` children
+    /// between its two binary children.
+    open: (u8, u8),
+}
+
+/// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with the
+/// leaves fixed): for every binary node, bottom-up, the least surface-area
+/// cost of covering its subtree with 1 to `WIDTH` children, where a child is
+/// a leaf (`is_leaf`) or a wide node whose children are chosen the same way.
+/// With the leaves fixed their cost is the same in every collapse, so the
+/// cost is the total area of the wide nodes: the expected number of node
+/// steps of a random ray. Unlike opening the largest child until a node is
+/// full, this avoids the many two-child wide nodes a greedy top-down collapse
+/// leaves near the leaves (on the 1M-triangle sphere 104 156 wide nodes, 46 574
+/// of them with two children, against 66 935 here: 70.3 -> 61.2 bytes per
+/// triangle, 1.5 % fewer closest-hit instructions per ray).
+fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> Vec<Plan> {
+    let none = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0) };
+    let mut plans = vec![none; nodes.len()];
+    for i in (0..nodes.len()).rev() {
+        let a = area(&nodes[i]);
+        if is_leaf(i) {
+            continue;
+        }
+        let (l, r) = (&plans[i + 1], &plans[nodes[i].offset() as usize]);
+        // split[j]: least cost of giving `j + 1` children to the two sides.
+        // (For each `j`, ascending left shares: the first least one wins.)
+        let mut split = [(f32::INFINITY, (0u8, 0u8)); WIDTH];
+        for (kl, &cl) in l.cost.iter().enumerate().take(WIDTH - 1) {
+            for (kr, &cr) in r.cost.iter().enumerate().take(WIDTH - 1 - kl) {
+                let c = cl + cr;
+                let sj = &mut split[(kl + kr + 1) & (WIDTH - 1)];
+                if c < sj.0 {
+                    *sj = (c, (kl as u8 + 1, kr as u8 + 1));
+                }
+            }
+        }
+        let mut p = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: split[WIDTH - 1].1 };
+        p.cost[0] = a + split[WIDTH - 1].0;
+        // With one more child allowed: the split if it is cheaper, else as before.
+        let (mut cost, mut take) = (p.cost[0], (0, 0));
+        for (j, &(c, t)) in split.iter().enumerate().skip(1) {
+            if c < cost {
+                (cost, take) = (c, t);
+            }
+            (p.cost[j], p.take[j]) = (cost, take);
+        }
+        plans[i] = p;
+    }
+    plans
+}
+
+/// Appends to `kids` the (at most `k`) children that cover binary node `n`
+/// by its plan.
+fn collect(nodes: &[Node], plans: &[Plan], n: usize, k: u8, kids: &mut [usize; WIDTH], len: &mut usize) {
+    match plans[n].take[k as usize - 1] {
+        (0, _) => {
+            kids[*len] = n;
+            *len += 1;
+        }
+        (kl, kr) => {
+            collect(nodes, plans, n + 1, kl, kids, len);
+            collect(nodes, plans, nodes[n].offset() as usize, kr, kids, len);
+        }
+    }
+}
+
 /// Collapses the depth-first binary layout into wide nodes. Leaf children
 /// get `index` = the binary leaf's offset (first triangle) and their count;
 /// returns the nodes and, when the whole tree is a single leaf, that leaf as
@@ -173,33 +252,16 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
     if let Some(leaf) = as_leaf(0) {
         return (Vec::new(), Some(leaf));
     }
+    let plans = plan(nodes, &is_leaf);
     let mut wide = vec![WideNode::default()];
     // (binary interior node, wide slot to fill)
     let mut stack = vec![(0usize, 0usize)];
     while let Some((b, slot)) = stack.pop() {
         let n = &nodes[b];
-        let mut kids = [0usize; WIDTH];
-        (kids[0], kids[1]) = (b + 1, n.offset() as usize);
-        let mut len = 2;
-        while len < WIDTH {
-            // Open the interior child with the largest area (the last of
-            // equal ones, as `Iterator::max_by` picks).
-            let mut best: Option<(usize, f32)> = None;
-            for (k, &c) in kids[..len].iter().enumerate() {
-                if !is_leaf(c) {
-                    let a = area(&nodes[c]);
-                    if best.is_none_or(|(_, ba)| a.total_cmp(&ba).is_ge()) {
-                        best = Some((k, a));
-                    }
-                }
-            }
-            let Some((k, _)) = best else { break };
-            let c = kids[k];
-            kids.copy_within(k + 1..len, k + 2);
-            kids[k] = c + 1;
-            kids[k + 1] = nodes[c].offset() as usize;
-            len += 1;
-        }
+        let (mut kids, mut len) = ([0usize; WIDTH], 0);
+        let (kl, kr) = plans[b].open;
+        collect(nodes, &plans, b + 1, kl, &mut kids, &mut len);
+        collect(nodes, &plans, n.offset() as usize, kr, &mut kids, &mut len);
         let kids = &kids[..len];
         let mut w = WideNode::default();
         let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
