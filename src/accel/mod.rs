@@ -83,22 +83,30 @@ const INLINE_STACK: usize = 32;
 
 /// Traversal stack: [`INLINE_STACK`] entries inline, the rest (never, for
 /// SAH-built trees) in a `Vec`.
-struct TraversalStack<T: Copy + Default> {
-    inline: [T; INLINE_STACK],
+///
+/// The inline entries are left uninitialised: zeroing them on every query
+/// cost about 15 instructions per closest-hit ray (11 per shadow ray), and
+/// only the entries below `len`, which `push` wrote, are ever read. The
+/// fields are in this order (`repr(C)`) because with the array next to
+/// `len`, LLVM merged the store of `len = 0` with the uninitialised bytes
+/// into one `memset` of the whole array, zeroing it anyway.
+#[repr(C)]
+struct TraversalStack<T: Copy> {
     len: usize,
     spill: Vec<T>,
+    inline: [std::mem::MaybeUninit<T>; INLINE_STACK],
 }
 
-impl<T: Copy + Default> TraversalStack<T> {
+impl<T: Copy> TraversalStack<T> {
     #[inline(always)]
     fn new() -> Self {
-        TraversalStack { inline: [T::default(); INLINE_STACK], len: 0, spill: Vec::new() }
+        TraversalStack { len: 0, spill: Vec::new(), inline: [std::mem::MaybeUninit::uninit(); INLINE_STACK] }
     }
 
     #[inline(always)]
     fn push(&mut self, v: T) {
         if self.len < INLINE_STACK {
-            self.inline[self.len] = v;
+            self.inline[self.len] = std::mem::MaybeUninit::new(v);
         } else {
             self.spill.push(v);
         }
@@ -106,13 +114,17 @@ impl<T: Copy + Default> TraversalStack<T> {
     }
 
     #[inline(always)]
+    #[allow(unsafe_code)]
     fn pop(&mut self) -> Option<T> {
         if self.len == 0 {
             return None;
         }
         self.len -= 1;
         if self.len < INLINE_STACK {
-            Some(self.inline[self.len])
+            // SAFETY: entry `len` (below `INLINE_STACK`) was written by the
+            // `push` that raised `len` above it, and `len` only changes in
+            // `push` and `pop`, so every entry below `len` is initialised.
+            Some(unsafe { self.inline[self.len].assume_init() })
         } else {
             self.spill.pop()
         }
