@@ -257,6 +257,12 @@ pub struct Bvh {
     bounds: Aabb,
     /// SAH cost of the binary build (see [`Bvh::sah_cost`]).
     sah: f32,
+    /// `render::v3_enabled()` when the BVH was built (the answer is fixed
+    /// for the process): queries then run the x86-64-v3 traversal copies.
+    /// Read from here, it costs a field load per query instead of a
+    /// `OnceLock` check.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    v3: bool,
 }
 
 /// A leaf of the traversal tree: a triangle block and the bit mask of the
@@ -365,6 +371,7 @@ impl Bvh {
             #[cfg(test)]
             prims,
             bounds,
+            v3: crate::render::v3_enabled(),
         }
     }
 
@@ -376,9 +383,9 @@ impl Bvh {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
-        if crate::render::v3_enabled() {
-            // SAFETY: `v3_enabled` checked that the processor has every
-            // feature `intersect_v3` is compiled with.
+        if self.v3 {
+            // SAFETY: `v3` is `render::v3_enabled()`, which checked that the
+            // processor has every feature `intersect_v3` is compiled with.
             return unsafe { self.intersect_v3(ray, t_max) };
         }
         self.intersect_isa::<false>(ray, t_max)
@@ -447,7 +454,7 @@ impl Bvh {
             return false;
         }
         #[cfg(target_arch = "x86_64")]
-        if crate::render::v3_enabled() {
+        if self.v3 {
             // SAFETY: as in `intersect`.
             return unsafe { self.occluded_v3(ray, t_max) };
         }
