@@ -17,8 +17,9 @@
 //!   compiled for it) whose leaves are lanes of blocks of four
 //!   triangles in SIMD layout (`tri4.rs`; small leaves share a block, and
 //!   each lane keeps the caller's triangle index).
-//! * **Traversal**: iterative with a small inline stack (no allocation for
-//!   any tree the SAH builder makes in practice); in closest-hit queries a
+//! * **Traversal**: iterative with a fixed, uninitialised stack on the
+//!   machine stack, deep enough for any tree the builder makes (no
+//!   allocation, no initialisation per query); in closest-hit queries a
 //!   node's leaf children are tested nearest first while they start before
 //!   the closest hit, then the nearest interior child is entered (the others
 //!   are pushed with their entry distance and skipped on pop when beyond the
@@ -72,44 +73,39 @@ pub const MAX_LEAF: usize = 4;
 /// root never needs more entries.
 const STACK_SIZE: usize = 64;
 
-/// Entries of the wide traversal stack kept inline. A wide node pushes at
-/// most seven but typically one or two, and SAH trees are shallow (seven
-/// 8-wide levels for a million triangles), so deeper stacks spill to the
-/// heap only for pathological
-/// trees; a small inline array keeps the per-ray initialisation cheap (a
-/// 192-entry array, enough for any tree the builder makes, cost 4 % of a
-/// Cornell-box render just to zero).
-const INLINE_STACK: usize = 32;
+/// Capacity of the wide traversal stack. The entries on the stack are
+/// children pushed by the wide nodes on the path from the root to the
+/// current node, at most `WIDTH - 1` per node, and the wide tree is no
+/// deeper than the binary tree (a wide node's children lie at least one
+/// binary level below it), whose depth the builder keeps below
+/// [`STACK_SIZE`]; so no tree the builder makes overflows it (an overflow
+/// would panic at the bounds check of `push`, not corrupt memory).
+const WIDE_STACK: usize = (wide::WIDTH - 1) * STACK_SIZE;
 
-/// Traversal stack: [`INLINE_STACK`] entries inline, the rest (never, for
-/// SAH-built trees) in a `Vec`.
+/// Traversal stack of [`WIDE_STACK`] entries.
 ///
-/// The inline entries are left uninitialised: zeroing them on every query
-/// cost about 15 instructions per closest-hit ray (11 per shadow ray), and
-/// only the entries below `len`, which `push` wrote, are ever read. The
-/// fields are in this order (`repr(C)`) because with the array next to
-/// `len`, LLVM merged the store of `len = 0` with the uninitialised bytes
-/// into one `memset` of the whole array, zeroing it anyway.
+/// The entries are left uninitialised, so the stack costs nothing to create
+/// whatever its size (zeroing 32 entries cost about 15 instructions per
+/// closest-hit ray, 11 per shadow ray, and a spill `Vec` for deeper stacks
+/// another 7 to create and drop); only the entries below `len`, which `push`
+/// wrote, are ever read. `len` comes first: placed after the array, LLVM
+/// merged its `len = 0` store with the uninitialised bytes into a `memset`
+/// of the whole array.
 #[repr(C)]
 struct TraversalStack<T: Copy> {
     len: usize,
-    spill: Vec<T>,
-    inline: [std::mem::MaybeUninit<T>; INLINE_STACK],
+    entries: [std::mem::MaybeUninit<T>; WIDE_STACK],
 }
 
 impl<T: Copy> TraversalStack<T> {
     #[inline(always)]
     fn new() -> Self {
-        TraversalStack { len: 0, spill: Vec::new(), inline: [std::mem::MaybeUninit::uninit(); INLINE_STACK] }
+        TraversalStack { len: 0, entries: [std::mem::MaybeUninit::uninit(); WIDE_STACK] }
     }
 
     #[inline(always)]
     fn push(&mut self, v: T) {
-        if self.len < INLINE_STACK {
-            self.inline[self.len] = std::mem::MaybeUninit::new(v);
-        } else {
-            self.spill.push(v);
-        }
+        self.entries[self.len] = std::mem::MaybeUninit::new(v);
         self.len += 1;
     }
 
@@ -120,14 +116,10 @@ impl<T: Copy> TraversalStack<T> {
             return None;
         }
         self.len -= 1;
-        if self.len < INLINE_STACK {
-            // SAFETY: entry `len` (below `INLINE_STACK`) was written by the
-            // `push` that raised `len` above it, and `len` only changes in
-            // `push` and `pop`, so every entry below `len` is initialised.
-            Some(unsafe { self.inline[self.len].assume_init() })
-        } else {
-            self.spill.pop()
-        }
+        // SAFETY: entry `len` was written by the `push` that raised `len`
+        // above it, and `len` only changes in `push` and `pop`, so every
+        // entry below `len` is initialised.
+        Some(unsafe { self.entries[self.len].assume_init() })
     }
 }
 

@@ -94,15 +94,27 @@ fn validate(bvh: &Bvh, input: &[[Vec3; 3]]) -> usize {
 }
 
 #[test]
-fn traversal_stack_spills_past_its_inline_part() {
+fn traversal_stack_pops_what_it_pushed_up_to_capacity() {
     let mut st = TraversalStack::<u32>::new();
-    for i in 0..3 * INLINE_STACK as u32 {
+    for i in 0..WIDE_STACK as u32 {
         st.push(i);
     }
-    for i in (0..3 * INLINE_STACK as u32).rev() {
+    for i in (0..WIDE_STACK as u32).rev() {
         assert_eq!(st.pop(), Some(i));
     }
     assert_eq!(st.pop(), None);
+    st.push(7);
+    assert_eq!(st.pop(), Some(7));
+    assert_eq!(st.pop(), None);
+}
+
+#[test]
+#[should_panic]
+fn traversal_stack_overflow_panics() {
+    let mut st = TraversalStack::<u32>::new();
+    for i in 0..=WIDE_STACK as u32 {
+        st.push(i);
+    }
 }
 
 #[test]
