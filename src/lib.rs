@@ -7,10 +7,12 @@
 //! Data flows one way: [`scene::load`] parses a file into a plain
 //! [`scene::Scene`]; [`accel::Bvh`] and the integrators borrow it; the
 //! [`film::Film`] collects samples and [`image`] writes them out.
-// Audited `unsafe` exists only for run-time instruction-set dispatch: the
+// Audited `unsafe` exists only for run-time instruction-set dispatch (the
 // calls of the render loop and the BVH traversal compiled for x86-64-v3,
 // and of the 256-bit node test inside the latter, all after feature
-// detection (`render::Isa`, `render::v3_enabled`).
+// detection: `render::Isa`, `render::v3_enabled`) and for the BVH
+// traversal stack, whose uninitialised entries are read only below the
+// length `push` raised (`accel::TraversalStack::pop`).
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is the idiom that also rejects NaN; we use it on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
