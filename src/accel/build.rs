@@ -39,9 +39,11 @@ const C_TRAV: f32 = 1.5;
 const C_TRI: f32 = 1.0;
 /// A node of at most [`MAX_LEAF`] triangles whose boxes' areas add up to at
 /// least this multiple of its box's area is made a leaf without binning:
-/// overlapping pieces of one surface, which the wide collapse would merge
-/// back into one leaf (`wide::MERGE_AREA_RATIO`) after the builder had split
-/// them. Measured (callgrind): on the 1M-triangle sphere 1.4 saves 6.9 % of
+/// overlapping pieces of one surface, which the wide collapse mostly merged
+/// back into one leaf (its own test, `wide::MERGE_AREA_RATIO`, looks at the
+/// split's leaf boxes, which this one cannot know without splitting) after
+/// the builder had split them. A heuristic, chosen by measurement
+/// (callgrind): on the 1M-triangle sphere 1.4 saves 6.9 % of
 /// the build's instructions (0.8 saved 12 %, 1.2 saved 11 %) with the same
 /// closest-hit instructions per ray; on the Cornell box, where walls meet at
 /// right angles, 1.4 leaves the render's tree and instruction count as they

@@ -166,7 +166,6 @@ fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> Vec<Plan> {
     let none = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0) };
     let mut plans = vec![none; nodes.len()];
     for i in (0..nodes.len()).rev() {
-        let a = area(&nodes[i]);
         if is_leaf(i) {
             continue;
         }
@@ -184,7 +183,7 @@ fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> Vec<Plan> {
             }
         }
         let mut p = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: split[WIDTH - 1].1 };
-        p.cost[0] = a + split[WIDTH - 1].0;
+        p.cost[0] = area(&nodes[i]) + split[WIDTH - 1].0;
         // With one more child allowed: the split if it is cheaper, else as before.
         let (mut cost, mut take) = (p.cost[0], (0, 0));
         for (j, &(c, t)) in split.iter().enumerate().skip(1) {

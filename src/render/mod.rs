@@ -95,7 +95,8 @@ pub fn render(scene: &Scene, options: &RenderOptions, progress: &dyn Progress) -
 
 /// Renders with an already built [`World`] (reuse it across renders).
 pub fn render_world(world: &World, options: &RenderOptions, progress: &dyn Progress) -> (Film, RenderStats) {
-    render_world_isa(world, options, progress, Isa::X86_64V3)
+    let isa = if v3_enabled() { Isa::X86_64V3 } else { Isa::Baseline };
+    render_world_isa(world, options, progress, isa)
 }
 
 /// [`render_world`] with the sampling loop compiled for `isa`; the baseline
@@ -207,7 +208,8 @@ pub(crate) fn v3_enabled() -> bool {
     *ENABLED.get_or_init(|| Isa::detect() == Isa::X86_64V3)
 }
 
-/// Instruction set the render loop runs with, detected once per render.
+/// Instruction set the render loop runs with, detected once per process
+/// (`v3_enabled`).
 ///
 /// The portable build targets baseline x86-64 (SSE2). On a processor with
 /// the x86-64-v3 level (AVX2, FMA, BMI1/2, LZCNT, MOVBE: every x86 CPU since
