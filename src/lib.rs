@@ -12,7 +12,9 @@
 // and of the 256-bit node test inside the latter, all after feature
 // detection: `render::Isa`, `render::v3_enabled`) and for the BVH
 // traversal stack, whose uninitialised entries are read only below the
-// length `push` raised (`accel::TraversalStack::pop`).
+// length `push` raised (`accel::TraversalStack::pop`), and for the
+// huge-page mapping of large BVH arrays (`accel::pages::PageArray`: mmap,
+// madvise, the slice view, munmap).
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is the idiom that also rejects NaN; we use it on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

@@ -48,6 +48,7 @@ mod boxes;
 mod build;
 #[cfg(feature = "embree")]
 mod embree;
+mod pages;
 mod pair;
 #[cfg(test)]
 mod tests;
@@ -222,11 +223,11 @@ pub struct Hit {
 #[derive(Clone)]
 pub struct Bvh {
     /// Build output: binary nodes in depth-first order (kept for the
-    /// structural tests only; traversal uses `pairs`).
+    /// structural tests only; traversal uses `wide`).
     #[cfg(test)]
     nodes: Vec<Node>,
-    /// Traversal nodes: 4-wide, collapsed from the binary build (see [`wide`]).
-    wide: Vec<wide::WideNode>,
+    /// Traversal nodes: 8-wide, collapsed from the binary build (see [`wide`]).
+    wide: pages::PageArray<wide::WideNode>,
     /// Number of binary nodes the builder produced.
     binary_nodes: usize,
     /// The whole tree when it is a single leaf.
@@ -238,7 +239,7 @@ pub struct Bvh {
     /// The triangles of the leaves in SIMD layout, several small leaves
     /// sharing a block; leaf children of `wide` (and `root_leaf`) name a
     /// block and their lanes in it.
-    blocks: Vec<tri4::TriBlock>,
+    blocks: pages::PageArray<tri4::TriBlock>,
     /// For each entry of `tris`, the caller's triangle index (kept for the
     /// structural tests only; the blocks hold the indices of their lanes).
     #[cfg(test)]
@@ -348,7 +349,8 @@ impl Bvh {
                 }
             }
         }
-        let blocks = packer.finish();
+        // Traversal reads these at random: huge pages for large trees.
+        let (wide, blocks) = (pages::PageArray::new(wide), pages::PageArray::new(packer.finish()));
         Bvh {
             sah: build::sah_cost(&nodes),
             binary_nodes: nodes.len(),
