@@ -17,10 +17,12 @@
 //! Boxes are SIMD `Vec4`s whose `w` lane is ignored (a reference keeps its
 //! triangle index in `lo.w`).
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use super::pages::PageVec;
 use super::{decode, encode, Node, MAX_LEAF, STACK_SIZE};
 use crate::geometry::Aabb;
 use crate::math::{Vec3, Vec4};
@@ -110,6 +112,12 @@ impl Ref {
     fn new(t: &[Vec3; 3], id: u32) -> Ref {
         let (min, max) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
         Ref { lo: min.extend(encode(id)), hi: max.extend(0.0) }
+    }
+    /// Stands for an invalid triangle until it is removed (see [`build`]):
+    /// an id no valid reference has.
+    const INVALID: Ref = Ref { lo: Vec4::new(0.0, 0.0, 0.0, f32::NAN), hi: Vec4::ZERO };
+    fn is_invalid(&self) -> bool {
+        self.lo.w.is_nan()
     }
     fn from_box(b: &Aabb, id: u32) -> Ref {
         Ref { lo: b.min.extend(encode(id)), hi: b.max.extend(0.0) }
@@ -218,40 +226,53 @@ fn bin_count(n: usize) -> usize {
 
 /// Builds the tree. Returns the nodes, the input index of each leaf-ordered
 /// triangle and the exact bounds of the valid triangles.
-pub(super) fn build(triangles: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, Aabb) {
+pub(super) fn build(triangles: &[[Vec3; 3]]) -> (PageVec<Node>, Vec<u32>, Aabb) {
     let valid = |(i, t): (usize, &[Vec3; 3])| t.iter().all(|v| v.is_finite()).then(|| Ref::new(t, i as u32));
     // Small inputs stay on the calling thread (waking the pool costs more).
-    let refs: Vec<Ref> = if triangles.len() >= PAR_SPLIT {
-        triangles.par_iter().enumerate().filter_map(valid).collect()
-    } else {
-        triangles.iter().enumerate().filter_map(valid).collect()
-    };
+    if triangles.len() < PAR_SPLIT {
+        return build_refs::<true>(PageVec::from_vec(triangles.iter().enumerate().filter_map(valid).collect()));
+    }
+    // One reference per triangle, written in place in parallel (in huge
+    // pages when large, see `pages`); the rare invalid triangles leave a
+    // marked reference, removed afterwards.
+    let mut refs = PageVec::with_capacity(triangles.len());
+    for _ in 0..triangles.len() {
+        refs.push(Ref::INVALID);
+    }
+    let invalid = AtomicBool::new(false);
+    refs.par_iter_mut().zip(triangles.par_iter().enumerate()).for_each(|(r, it)| match valid(it) {
+        Some(v) => *r = v,
+        None => invalid.store(true, Ordering::Relaxed),
+    });
+    if invalid.into_inner() {
+        refs = PageVec::from_vec(refs.iter().copied().filter(|r| !r.is_invalid()).collect());
+    }
     build_refs::<true>(refs)
 }
 
 /// Builds a tree over boxes (any primitive type); boxes that are empty or
 /// not finite are skipped. Same output as [`build`].
-pub(super) fn build_boxes(boxes: &[Aabb]) -> (Vec<Node>, Vec<u32>, Aabb) {
+pub(super) fn build_boxes(boxes: &[Aabb]) -> (PageVec<Node>, Vec<u32>, Aabb) {
     let refs = boxes
         .iter()
         .enumerate()
         .filter(|(_, b)| b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all())
         .map(|(i, b)| Ref::from_box(b, i as u32))
         .collect();
-    build_refs::<false>(refs)
+    build_refs::<false>(PageVec::from_vec(refs))
 }
 
 /// `MERGE`: triangles, whose small coherent nodes become leaves at once
 /// (see [`choose_split`]).
-fn build_refs<const MERGE: bool>(mut refs: Vec<Ref>) -> (Vec<Node>, Vec<u32>, Aabb) {
+fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (PageVec<Node>, Vec<u32>, Aabb) {
     if refs.is_empty() {
-        return (Vec::new(), Vec::new(), Aabb::EMPTY);
+        return (PageVec::with_capacity(0), Vec::new(), Aabb::EMPTY);
     }
     // Typical SAH trees with small leaves have about n nodes.
-    let mut nodes = Vec::with_capacity(refs.len() + refs.len() / 4);
+    let mut nodes = PageVec::with_capacity(refs.len() + refs.len() / 4);
     let ext = extent(&refs);
+    // Not shrunk: every caller converts the nodes and drops them.
     build_rec::<MERGE>(&mut refs, 0, 0, ext, &mut nodes);
-    nodes.shrink_to_fit();
     let prims = refs.iter().map(Ref::id).collect();
     (nodes, prims, ext.bounds.aabb())
 }
@@ -272,7 +293,7 @@ fn node(b: &Box4, offset: usize, meta: u32) -> Node {
 /// Builds the subtree over `refs` (which start at `first` in the global
 /// reference array and have extent `ext`), appending its nodes to `nodes`
 /// in depth-first order. Interior offsets are indices into `nodes`.
-fn build_rec<const MERGE: bool>(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &mut Vec<Node>) {
+fn build_rec<const MERGE: bool>(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, nodes: &mut PageVec<Node>) {
     let n = refs.len();
     let me = nodes.len();
     nodes.push(node(&ext.bounds, first, (n as u32) << 2));
@@ -314,7 +335,7 @@ fn build_children_par<const MERGE: bool>(
     first: usize,
     depth: usize,
     (lext, rext): (Extent, Extent),
-    nodes: &mut Vec<Node>,
+    nodes: &mut PageVec<Node>,
 ) -> usize {
     let mid = left.len();
     // `.0`: the end of the left subtree once it is built.
@@ -332,7 +353,7 @@ fn build_children_par<const MERGE: bool>(
                     return None;
                 }
             }
-            let mut own = Vec::with_capacity(right.len() + right.len() / 4);
+            let mut own = PageVec::with_capacity(right.len() + right.len() / 4);
             build_rec::<MERGE>(right, first + mid, depth + 1, rext, &mut own);
             Some(own)
         },
@@ -340,12 +361,13 @@ fn build_children_par<const MERGE: bool>(
     let (left_end, nodes) = shared.into_inner().unwrap();
     let Some(right_nodes) = right_nodes else { return left_end.unwrap() };
     let base = nodes.len();
-    nodes.extend(right_nodes.into_iter().map(|mut nd| {
+    for &nd in right_nodes.iter() {
+        let mut nd = nd;
         if nd.count() == 0 {
             nd.set_offset(nd.offset() + base as u32);
         }
-        nd
-    }));
+        nodes.push(nd);
+    }
     base
 }
 

@@ -227,7 +227,7 @@ pub struct Bvh {
     #[cfg(test)]
     nodes: Vec<Node>,
     /// Traversal nodes: 8-wide, collapsed from the binary build (see [`wide`]).
-    wide: pages::PageArray<wide::WideNode>,
+    wide: pages::PageVec<wide::WideNode>,
     /// Number of binary nodes the builder produced.
     binary_nodes: usize,
     /// The whole tree when it is a single leaf.
@@ -239,7 +239,7 @@ pub struct Bvh {
     /// The triangles of the leaves in SIMD layout, several small leaves
     /// sharing a block; leaf children of `wide` (and `root_leaf`) name a
     /// block and their lanes in it.
-    blocks: pages::PageArray<tri4::TriBlock>,
+    blocks: pages::PageVec<tri4::TriBlock>,
     /// For each entry of `tris`, the caller's triangle index (kept for the
     /// structural tests only; the blocks hold the indices of their lanes).
     #[cfg(test)]
@@ -335,13 +335,14 @@ impl Bvh {
         let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
         let (mut wide, root) = wide::collapse(&nodes);
         // Leaf children point at their triangle block and lanes instead of
-        // the first slot.
-        let mut packer = tri4::Packer::new(triangles, &prims, nodes.len() / 3 + 1);
+        // the first slot. A leaf opens at most one block, and a binary tree
+        // of n nodes has (n + 1) / 2 leaves.
+        let mut packer = tri4::Packer::new(triangles, &prims, nodes.len() / 2 + 1);
         let root_leaf = root.map(|(first, count)| {
             let (block, mask) = packer.place(first, count as usize);
             LeafRef { block, mask }
         });
-        for w in &mut wide {
+        for w in wide.iter_mut() {
             for k in 0..wide::WIDTH {
                 if w.count[k] > 0 {
                     let (block, mask) = packer.place(w.index[k], w.count[k] as usize);
@@ -349,13 +350,12 @@ impl Bvh {
                 }
             }
         }
-        // Traversal reads these at random: huge pages for large trees.
-        let (wide, blocks) = (pages::PageArray::new(wide), pages::PageArray::new(packer.finish()));
+        let blocks = packer.finish();
         Bvh {
             sah: build::sah_cost(&nodes),
             binary_nodes: nodes.len(),
             #[cfg(test)]
-            nodes,
+            nodes: nodes.to_vec(),
             wide,
             root_leaf,
             #[cfg(test)]

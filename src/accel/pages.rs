@@ -1,81 +1,112 @@
-//! Large, read-only traversal arrays in transparent huge pages (Linux).
+//! Large BVH arrays in transparent huge pages (Linux).
 //!
 //! A million-triangle BVH spans about 60 MB: some 15 000 pages of 4 KiB,
 //! far more than the processor's TLB maps, so nearly every node and
-//! triangle block a ray touches first waits for a page walk. Backed by
-//! 2-MiB pages (as Embree allocates its BVH), the same array needs about
-//! 30 TLB entries. [`PageArray`] holds such an array in its own anonymous
-//! mapping advised with `MADV_HUGEPAGE` before it is written, so the kernel
-//! can fault it in as huge pages (this works when
-//! `/sys/kernel/mm/transparent_hugepage/enabled` is `always` or `madvise`,
-//! the usual defaults; with `never` the mapping stays in small pages and
-//! only loses the advice).
+//! triangle block a ray touches first waits for a page walk; and building
+//! it faults in each of those pages, and those of the build's own arrays,
+//! one at a time (tens of thousands of page faults, a third of the build's
+//! time on this machine). Backed by 2-MiB pages (as Embree allocates its
+//! BVH), an array needs 512 times fewer TLB entries and page faults.
 //!
-//! Small arrays (below [`MIN_BYTES`]), other systems, and a failed mapping
-//! fall back to an ordinary `Vec`: the choice changes the speed, never the
-//! contents.
+//! [`PageVec`] is a vector of plain data that, once its capacity reaches
+//! [`MIN_BYTES`], lives in its own anonymous mapping advised with
+//! `MADV_HUGEPAGE` before anything is written to it, so the kernel can fault
+//! it in as huge pages. This works when
+//! `/sys/kernel/mm/transparent_hugepage/enabled` is `always` or `madvise`
+//! (the usual defaults); with `never` the mapping simply stays in small
+//! pages. Smaller vectors, other systems and a failed mapping use the heap,
+//! as a `Vec`: the choice changes the speed, never the contents.
 
-use std::ops::Deref;
+use std::ops::{Deref, DerefMut};
+use std::ptr::NonNull;
 
-/// Arrays shorter than this stay in the heap: they would not fill one
-/// huge page after alignment.
+/// Capacities below this stay in the heap: after alignment they would not
+/// fill one huge page.
 pub(crate) const MIN_BYTES: usize = 4 << 20;
 
-/// A fixed-length array of `T` (plain data), possibly in huge pages.
-/// Three words, like a `Vec`.
-pub(crate) struct PageArray<T: Copy> {
-    /// First element: of the mapping, or of a leaked `Box<[T]>`.
-    ptr: std::ptr::NonNull<T>,
+/// Huge page size on x86-64 and the usual aarch64 configurations.
+#[cfg(target_os = "linux")]
+const HUGE: usize = 2 << 20;
+
+/// A growable array of `T` (plain data), in huge pages when large.
+pub(crate) struct PageVec<T: Copy> {
+    /// First element: of the mapping, or of a `Vec`'s heap buffer.
+    ptr: NonNull<T>,
     len: usize,
-    /// Bytes mapped; 0 when the elements are a `Box<[T]>` on the heap.
+    cap: usize,
+    /// Bytes mapped; 0 when the buffer is a `Vec`'s (`ptr`, `len`, `cap`).
     mapped: usize,
 }
 
-// SAFETY: a `PageArray` owns its elements exactly like a `Vec<T>` (the raw
-// pointer is into memory only it owns, never aliased mutably after
-// construction), so it is as thread-safe as `T` itself.
+// SAFETY: a `PageVec` owns its buffer exactly like a `Vec<T>` (the pointer
+// is into memory only it owns), so it is as thread-safe as `T` itself.
 #[allow(unsafe_code)]
-unsafe impl<T: Copy + Send> Send for PageArray<T> {}
+unsafe impl<T: Copy + Send> Send for PageVec<T> {}
 #[allow(unsafe_code)]
-unsafe impl<T: Copy + Sync> Sync for PageArray<T> {}
+unsafe impl<T: Copy + Sync> Sync for PageVec<T> {}
 
-impl<T: Copy> PageArray<T> {
-    /// The elements of `v`, copied into huge-page-advised memory when the
-    /// array is large enough (else `v` itself, without a copy).
-    pub(crate) fn new(v: Vec<T>) -> PageArray<T> {
-        let bytes = std::mem::size_of_val(v.as_slice());
+impl<T: Copy> PageVec<T> {
+    /// An empty vector with room for `cap` elements (mapped when they need
+    /// at least [`MIN_BYTES`]; an untouched mapping costs no memory, so an
+    /// upper bound is a fine capacity).
+    pub(crate) fn with_capacity(cap: usize) -> PageVec<T> {
+        let bytes = cap.saturating_mul(std::mem::size_of::<T>());
         if bytes >= MIN_BYTES {
-            if let Some(a) = Self::mapped_copy(&v) {
-                return a;
+            if let Some(v) = Self::map(cap) {
+                return v;
             }
         }
-        Self::heap(v)
+        Self::from_heap(Vec::with_capacity(cap))
     }
 
-    fn heap(v: Vec<T>) -> PageArray<T> {
-        let len = v.len();
-        // Owned again, and freed, by `drop`.
-        let ptr = std::ptr::NonNull::from(Box::leak(v.into_boxed_slice())).cast::<T>();
-        PageArray { ptr, len, mapped: 0 }
+    /// The elements of `v`: moved into a mapping when large, else kept in
+    /// `v`'s own buffer.
+    pub(crate) fn from_vec(v: Vec<T>) -> PageVec<T> {
+        if std::mem::size_of_val(v.as_slice()) >= MIN_BYTES {
+            let mut m = Self::with_capacity(v.len());
+            if m.is_mapped() {
+                m.extend_from_slice(&v);
+                return m;
+            }
+        }
+        Self::from_heap(v)
     }
 
-    /// Copies `v` into a fresh anonymous mapping advised for huge pages.
+    fn from_heap(v: Vec<T>) -> PageVec<T> {
+        let mut v = std::mem::ManuallyDrop::new(v);
+        let (len, cap) = (v.len(), v.capacity());
+        // A Vec's pointer is never null (dangling but aligned when unallocated).
+        let ptr = NonNull::new(v.as_mut_ptr()).unwrap_or(NonNull::dangling());
+        PageVec { ptr, len, cap, mapped: 0 }
+    }
+
+    /// The heap `Vec` this vector's buffer belongs to (`mapped == 0`).
+    #[allow(unsafe_code)]
+    fn into_heap(self) -> Vec<T> {
+        debug_assert!(!self.is_mapped());
+        let me = std::mem::ManuallyDrop::new(self);
+        // SAFETY: `ptr`, `len` and `cap` are the raw parts `from_heap` took
+        // from a `Vec<T>` (or later `Vec` operations on them), reclaimed once.
+        unsafe { Vec::from_raw_parts(me.ptr.as_ptr(), me.len, me.cap) }
+    }
+
+    /// An empty mapping for `cap` elements, advised for huge pages.
     #[cfg(target_os = "linux")]
     #[allow(unsafe_code)]
-    fn mapped_copy(v: &[T]) -> Option<PageArray<T>> {
-        const HUGE: usize = 2 << 20;
-        if std::mem::align_of::<T>() > 4096 {
+    fn map(cap: usize) -> Option<PageVec<T>> {
+        if std::mem::align_of::<T>() > 4096 || std::mem::size_of::<T>() == 0 {
             return None;
         }
-        let bytes = std::mem::size_of_val(v).checked_add(HUGE - 1)? & !(HUGE - 1);
+        let bytes = cap.checked_mul(std::mem::size_of::<T>())?.checked_add(HUGE - 1)? & !(HUGE - 1);
         // SAFETY: a fresh private anonymous mapping (no address hint, no
-        // file); the result is checked for failure before use.
+        // file), not counted against overcommit until touched; checked for
+        // failure before use.
         let p = unsafe {
             libc::mmap(
                 std::ptr::null_mut(),
                 bytes,
                 libc::PROT_READ | libc::PROT_WRITE,
-                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS | libc::MAP_NORESERVE,
                 -1,
                 0,
             )
@@ -83,72 +114,134 @@ impl<T: Copy> PageArray<T> {
         if p == libc::MAP_FAILED {
             return None;
         }
-        // Only the 2-MiB-aligned part of the mapping can be huge pages; the
-        // advice is a hint (an error only means small pages).
+        // Only the 2-MiB-aligned part of the mapping can be huge pages. The
+        // advice is a hint: an error only means small pages.
         let start = p as usize;
-        let lo = (start + HUGE - 1) & !(HUGE - 1);
-        let hi = (start + bytes) & !(HUGE - 1);
+        let (lo, hi) = ((start + HUGE - 1) & !(HUGE - 1), (start + bytes) & !(HUGE - 1));
         if hi > lo {
             // SAFETY: `[lo, hi)` lies inside the mapping just created, which
             // nothing else references; the advice does not change contents.
             unsafe { libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE) };
         }
-        let ptr = p.cast::<T>();
-        // SAFETY: the mapping is page aligned (so aligned for `T`, checked
-        // above), at least `size_of_val(v)` bytes, writable, and disjoint
-        // from `v`.
-        unsafe { std::ptr::copy_nonoverlapping(v.as_ptr(), ptr, v.len()) };
-        Some(PageArray { ptr: std::ptr::NonNull::new(ptr)?, len: v.len(), mapped: bytes })
+        // The mapping is page aligned, so aligned for `T` (checked above).
+        Some(PageVec { ptr: NonNull::new(p.cast::<T>())?, len: 0, cap, mapped: bytes })
     }
 
     #[cfg(not(target_os = "linux"))]
-    fn mapped_copy(_v: &[T]) -> Option<PageArray<T>> {
+    fn map(_cap: usize) -> Option<PageVec<T>> {
         None
     }
 
     /// True when the elements are in their own huge-page-advised mapping.
-    #[cfg(test)]
     pub(crate) fn is_mapped(&self) -> bool {
         self.mapped > 0
     }
+
+    /// Appends `x`, growing (by a copy into twice the room) when full.
+    #[inline]
+    #[allow(unsafe_code)]
+    pub(crate) fn push(&mut self, x: T) {
+        if self.len == self.cap {
+            self.grow();
+        }
+        // SAFETY: `len < cap` now, so slot `len` lies inside the buffer.
+        unsafe { self.ptr.as_ptr().add(self.len).write(x) };
+        self.len += 1;
+    }
+
+    #[cold]
+    fn grow(&mut self) {
+        let room = (self.cap * 2).max(4);
+        if self.is_mapped() || room.saturating_mul(std::mem::size_of::<T>()) >= MIN_BYTES {
+            let mut bigger = Self::with_capacity(room);
+            bigger.extend_from_slice(self);
+            *self = bigger;
+        } else {
+            let mut v = std::mem::replace(self, Self::from_heap(Vec::new())).into_heap();
+            v.reserve(1);
+            *self = Self::from_heap(v);
+        }
+    }
+
+    /// Appends all of `xs`.
+    pub(crate) fn extend_from_slice(&mut self, xs: &[T]) {
+        for &x in xs {
+            self.push(x);
+        }
+    }
+
+    /// Gives back the room beyond the length: heap buffers shrink, mappings
+    /// return their unused whole huge pages.
+    #[allow(unsafe_code)]
+    pub(crate) fn shrink_to_fit(&mut self) {
+        if !self.is_mapped() {
+            let mut v = std::mem::replace(self, Self::from_heap(Vec::new())).into_heap();
+            v.shrink_to_fit();
+            *self = Self::from_heap(v);
+            return;
+        }
+        #[cfg(target_os = "linux")]
+        {
+            let keep = (self.len * std::mem::size_of::<T>()).max(1).div_ceil(HUGE) * HUGE;
+            if keep < self.mapped {
+                // SAFETY: `[ptr + keep, ptr + mapped)` is the tail of this
+                // vector's own mapping, page aligned (a multiple of 2 MiB
+                // from its start) and past every element.
+                let tail = unsafe { self.ptr.as_ptr().cast::<u8>().add(keep) };
+                // SAFETY: see above; unmapped once, and never used again
+                // (the capacity shrinks to the kept part).
+                unsafe { libc::munmap(tail.cast(), self.mapped - keep) };
+                self.mapped = keep;
+                self.cap = keep / std::mem::size_of::<T>();
+            }
+        }
+    }
 }
 
-impl<T: Copy> Deref for PageArray<T> {
+impl<T: Copy> Deref for PageVec<T> {
     type Target = [T];
     #[inline(always)]
     #[allow(unsafe_code)]
     fn deref(&self) -> &[T] {
         // SAFETY: `ptr` points at `len` initialised elements owned by `self`
-        // (in the mapping or the leaked box), which live until `drop`.
+        // (in the mapping or the heap buffer), which live until `drop`.
         unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
     }
 }
 
-impl<T: Copy> Drop for PageArray<T> {
+impl<T: Copy> DerefMut for PageVec<T> {
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn deref_mut(&mut self) -> &mut [T] {
+        // SAFETY: as in `deref`, and `&mut self` makes the view unique.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.as_ptr(), self.len) }
+    }
+}
+
+impl<T: Copy> Drop for PageVec<T> {
     #[allow(unsafe_code)]
     fn drop(&mut self) {
-        if self.mapped == 0 {
-            // SAFETY: `heap` leaked exactly this box (pointer and length),
-            // and it is reclaimed once, here.
-            drop(unsafe { Box::from_raw(std::ptr::slice_from_raw_parts_mut(self.ptr.as_ptr(), self.len)) });
+        if !self.is_mapped() {
+            // Frees the heap buffer.
+            drop(std::mem::replace(self, Self::from_heap(Vec::new())).into_heap());
             return;
         }
         #[cfg(target_os = "linux")]
-        // SAFETY: unmaps exactly the mapping `mapped_copy` created, once;
-        // `T: Copy` needs no destructor.
+        // SAFETY: unmaps exactly what is left of the mapping `map` created,
+        // once; `T: Copy` needs no destructor.
         unsafe {
             libc::munmap(self.ptr.as_ptr().cast(), self.mapped)
         };
     }
 }
 
-impl<T: Copy> Clone for PageArray<T> {
-    fn clone(&self) -> PageArray<T> {
-        PageArray::new(self.to_vec())
+impl<T: Copy> Clone for PageVec<T> {
+    fn clone(&self) -> PageVec<T> {
+        PageVec::from_vec(self.to_vec())
     }
 }
 
-impl<T: Copy + std::fmt::Debug> std::fmt::Debug for PageArray<T> {
+impl<T: Copy + std::fmt::Debug> std::fmt::Debug for PageVec<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_list().entries(self.iter()).finish()
     }
@@ -159,24 +252,46 @@ mod tests {
     use super::*;
 
     #[test]
-    fn small_arrays_stay_on_the_heap() {
-        let a = PageArray::new(vec![1u32, 2, 3]);
+    fn small_vectors_stay_on_the_heap() {
+        let mut a = PageVec::from_vec(vec![1u32, 2, 3]);
         assert!(!a.is_mapped());
-        assert_eq!(&a[..], &[1, 2, 3]);
-        let e = PageArray::<u64>::new(Vec::new());
+        a.push(4);
+        a[0] = 7;
+        assert_eq!(&a[..], &[7, 2, 3, 4]);
+        a.shrink_to_fit();
+        assert_eq!(&a[..], &[7, 2, 3, 4]);
+        let e = PageVec::<u64>::with_capacity(0);
         assert!(e.is_empty());
     }
 
     #[test]
-    fn large_arrays_are_mapped_and_keep_their_contents() {
+    fn large_vectors_are_mapped_and_keep_their_contents() {
         let n = MIN_BYTES / 4 + 12345;
         let v: Vec<u32> = (0..n as u32).map(|i| i.wrapping_mul(2_654_435_761)).collect();
-        let a = PageArray::new(v.clone());
+        let a = PageVec::from_vec(v.clone());
         #[cfg(target_os = "linux")]
         assert!(a.is_mapped());
         assert_eq!(&a[..], &v[..]);
         let b = a.clone();
         drop(a);
         assert_eq!(&b[..], &v[..]);
+    }
+
+    #[test]
+    fn pushing_past_the_capacity_grows_into_a_mapping_and_shrinks_back() {
+        let mut a = PageVec::with_capacity(3);
+        let n = 3 * MIN_BYTES / 8;
+        for i in 0..n as u64 {
+            a.push(i);
+        }
+        #[cfg(target_os = "linux")]
+        assert!(a.is_mapped());
+        assert_eq!(a.len(), n);
+        assert!(a.iter().enumerate().all(|(i, &x)| x == i as u64));
+        // A bound far above the final length gives its room back.
+        let mut b = PageVec::with_capacity(16 * n);
+        b.extend_from_slice(&a);
+        b.shrink_to_fit();
+        assert_eq!(&b[..], &a[..]);
     }
 }

@@ -10,6 +10,7 @@
 //! scalar test's `f32` operations, so the answers are bit-identical to
 //! testing every triangle with the scalar test.
 
+use super::pages::PageVec;
 use crate::geometry::intersect::{Sheared4, WatertightRay};
 use crate::math::{Vec3, Vec4};
 
@@ -57,16 +58,18 @@ impl TriBlock {
 pub(crate) struct Packer<'a> {
     triangles: &'a [[Vec3; 3]],
     prims: &'a [u32],
-    blocks: Vec<TriBlock>,
+    blocks: PageVec<TriBlock>,
     /// `open[f]`: a block with `f` free lanes (the last ones).
     open: [Option<u32>; 4],
 }
 
 impl<'a> Packer<'a> {
     /// Packer over the caller's `triangles`, with leaf slots mapped to them
-    /// by `prims`; `capacity` is a guess of the block count.
+    /// by `prims`; `capacity` bounds the block count (an upper bound costs
+    /// only address space: the blocks are in huge pages when many, see
+    /// [`super::pages`]).
     pub fn new(triangles: &'a [[Vec3; 3]], prims: &'a [u32], capacity: usize) -> Packer<'a> {
-        Packer { triangles, prims, blocks: Vec::with_capacity(capacity), open: [None; 4] }
+        Packer { triangles, prims, blocks: PageVec::with_capacity(capacity), open: [None; 4] }
     }
 
     /// Places the leaf of slots `first..first + count` (`1 <= count <= 4`);
@@ -91,7 +94,7 @@ impl<'a> Packer<'a> {
     }
 
     /// The blocks.
-    pub fn finish(mut self) -> Vec<TriBlock> {
+    pub fn finish(mut self) -> PageVec<TriBlock> {
         self.blocks.shrink_to_fit();
         self.blocks
     }

@@ -14,6 +14,7 @@
 //! ([`plan`]); small coherent subtrees (at most four triangles) become
 //! single leaves.
 
+use super::pages::PageVec;
 use super::{Node, RayBoxes};
 use crate::math::Vec4;
 
@@ -162,9 +163,13 @@ struct Plan {
 /// leaves near the leaves (on the 1M-triangle sphere 104 156 wide nodes, 46 574
 /// of them with two children, against 66 935 here: 70.3 -> 61.2 bytes per
 /// triangle, 1.5 % fewer closest-hit instructions per ray).
-fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> Vec<Plan> {
+fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> PageVec<Plan> {
     let none = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0) };
-    let mut plans = vec![none; nodes.len()];
+    // 52 bytes per binary node: in huge pages when many (see `pages`).
+    let mut plans = PageVec::with_capacity(nodes.len());
+    for _ in 0..nodes.len() {
+        plans.push(none);
+    }
     for i in (0..nodes.len()).rev() {
         if is_leaf(i) {
             continue;
@@ -215,10 +220,11 @@ fn collect(nodes: &[Node], plans: &[Plan], n: usize, k: u8, kids: &mut [usize; W
 /// Collapses the depth-first binary layout into wide nodes. Leaf children
 /// get `index` = the binary leaf's offset (first triangle) and their count;
 /// returns the nodes and, when the whole tree is a single leaf, that leaf as
-/// `(offset, count)`.
-pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
+/// `(offset, count)`. The nodes are in huge pages when many
+/// ([`super::pages`]).
+pub(crate) fn collapse(nodes: &[Node]) -> (PageVec<WideNode>, Option<(u32, u32)>) {
     if nodes.is_empty() {
-        return (Vec::new(), None);
+        return (PageVec::with_capacity(0), None);
     }
     // Triangles below each node (children come after their parent).
     let mut below = vec![0u32; nodes.len()];
@@ -249,10 +255,13 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
         })
     };
     if let Some(leaf) = as_leaf(0) {
-        return (Vec::new(), Some(leaf));
+        return (PageVec::with_capacity(0), Some(leaf));
     }
     let plans = plan(nodes, &is_leaf);
-    let mut wide = vec![WideNode::default()];
+    // Every wide node replaces at least one of the (n - 1) / 2 binary
+    // interior nodes: an upper bound, given back below.
+    let mut wide = PageVec::with_capacity(nodes.len() / 2 + 1);
+    wide.push(WideNode::default());
     // (binary interior node, wide slot to fill)
     let mut stack = vec![(0usize, 0usize)];
     while let Some((b, slot)) = stack.pop() {
@@ -285,5 +294,6 @@ pub(crate) fn collapse(nodes: &[Node]) -> (Vec<WideNode>, Option<(u32, u32)>) {
         w.hi = hi.map(halves);
         wide[slot] = w;
     }
+    wide.shrink_to_fit();
     (wide, None)
 }

@@ -502,7 +502,7 @@ const K: u32 = 6;
 /// scene's triangles in one BVH, or with instances the renderer's two-level
 /// [`crate::integrator::World`] (shared object BVHs).
 enum Probe<'a> {
-    Flat { bvh: crate::accel::Bvh, shape_of: Vec<u32> },
+    Flat { bvh: Box<crate::accel::Bvh>, shape_of: Vec<u32> },
     Instanced(Box<crate::integrator::World<'a>>),
 }
 
@@ -519,7 +519,7 @@ impl<'a> Probe<'a> {
                 shape_of.push(si as u32);
             }
         }
-        Probe::Flat { bvh: crate::accel::Bvh::build(&tris), shape_of }
+        Probe::Flat { bvh: Box::new(crate::accel::Bvh::build(&tris)), shape_of }
     }
 
     /// What the ray hits first: `None`, or whether it is (shape, instance) `own`.
