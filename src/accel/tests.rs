@@ -229,6 +229,36 @@ fn matches_brute_force_on_a_large_soup() {
     }
 }
 
+/// A tree large enough for the huge-page mappings (`pages`), with invalid
+/// triangles among the parallel build's references: same answers as brute
+/// force, and the triangles keep their input indices.
+#[test]
+fn large_tree_in_mapped_pages_matches_brute_force() {
+    let mut rng = Rng(29);
+    let mut tris = soup(&mut rng, 150_000, 10.0, 0.2);
+    let nan = Vec3::new(f32::NAN, 0.0, 0.0);
+    for k in (0..tris.len()).step_by(997) {
+        tris[k][k % 3] = if k % 2 == 0 { nan } else { Vec3::splat(f32::INFINITY) };
+    }
+    let valid: Vec<[Vec3; 3]> =
+        tris.iter().map(|t| if t.iter().all(|v| v.is_finite()) { *t } else { [Vec3::ZERO; 3] }).collect();
+    let bvh = Bvh::build(&tris);
+    assert!(bvh.blocks.is_mapped(), "{} blocks", bvh.blocks.len());
+    assert_eq!(bvh.len(), tris.len() - tris.len().div_ceil(997));
+    validate(&bvh, &tris);
+    for k in 0..300 {
+        let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
+        let got = bvh.intersect(&r, f32::INFINITY);
+        let want = brute_closest(&valid, &r, f32::INFINITY);
+        assert_eq!(got.map(|h| h.t), want.map(|w| w.0), "ray {k}");
+        if let Some(g) = got {
+            let t = &tris[g.prim as usize];
+            assert_eq!(intersect_triangle(&r, f32::INFINITY, t[0], t[1], t[2]).map(|h| h.0), Some(g.t));
+        }
+        assert_eq!(bvh.occluded(&r, f32::INFINITY), want.is_some(), "ray {k}");
+    }
+}
+
 #[test]
 fn build_is_deterministic_across_thread_counts() {
     let mut rng = Rng(11);
