@@ -103,10 +103,10 @@ impl PathIntegrator {
             let wo_local = frame.to_local(wo);
             // The frame faces the viewer; an interface seen from its back swaps sides.
             let bsdf = if inside { bsdf.flipped() } else { bsdf };
-            // One 4D set for the two 2D decisions, the next for the 1D ones.
+            // One 4D set for the two 2D decisions, the next for the 1D ones
+            // (both in one pass).
             let d0 = CAMERA_DIMENSIONS + (depth - 1) * DIMENSIONS_PER_BOUNCE;
-            let [l0, l1, b0, b1] = stream.set_4d(d0);
-            let [u_select, u_rr, u_lobe, _] = stream.set_4d(d0 + 4);
+            let [l0, l1, b0, b1, u_select, u_rr, u_lobe, _] = stream.set_8d(d0);
             let (u_light, u_bsdf) = (Vec2::new(l0, l1), Vec2::new(b0, b1));
 
             // Next-event estimation: sample a light, trace a shadow ray.

@@ -167,6 +167,29 @@ impl SampleStream {
         self.buf
     }
 
+    /// The eight values of the two sets starting at dimension `d` (a
+    /// multiple of four), leaving the stream at `d + 8`: the same values as
+    /// `set_4d(d)` then `set_4d(d + 4)`. Table-backed Sobol sets are
+    /// scrambled together, eight lanes at a time (one 256-bit pass with
+    /// x86-64-v3 instead of two 128-bit ones).
+    #[inline(always)]
+    pub fn set_8d(&mut self, d: u32) -> [f32; 8] {
+        debug_assert_eq!(d % 4, 0);
+        let set = d / 4;
+        if self.kind == SamplerKind::Sobol && set + 1 < TABLE_SETS && self.buf_set != set {
+            let t = SobolTable::get();
+            let (a, b) = (t.point(self.shuffled_rev_index, set), t.point(self.shuffled_rev_index, set + 1));
+            let v = scramble_8d(a, b, set, self.sobol_seed);
+            self.buf = [v[4], v[5], v[6], v[7]];
+            self.buf_set = set + 1;
+            self.dimension = d + 8;
+            return v;
+        }
+        let [a0, a1, a2, a3] = self.set_4d(d);
+        let [b0, b1, b2, b3] = self.set_4d(d + 4);
+        [a0, a1, a2, a3, b0, b1, b2, b3]
+    }
+
     /// Next pair of values in `[0, 1)²`.
     #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
@@ -213,6 +236,29 @@ fn scramble_4d(sobol: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 4
     std::array::from_fn(|k| u32_to_f32_norm(owen_scramble_rev(sobol[k], hash(lanes[k])).reverse_bits()))
 }
 
+/// [`scramble_4d`] of sets `set` (point `a`) and `set + 1` (point `b`) in
+/// one pass of eight lanes: the same operations lane by lane, so the same
+/// values.
+#[inline(always)]
+fn scramble_8d(a: sobol_burley::parts::Int4, b: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 8] {
+    use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};
+    let (a, b): ([u32; 4], [u32; 4]) = (a.into(), b.into());
+    let sobol = [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]];
+    let m = seed.wrapping_mul(0x9c8f2d3b);
+    let (s, t) = (m ^ set, m ^ (set + 1));
+    let lanes = [
+        s ^ 0x912f69ba,
+        s ^ 0x174f18ab,
+        s ^ 0x691e72ca,
+        s ^ 0xb40cc1b8,
+        t ^ 0x912f69ba,
+        t ^ 0x174f18ab,
+        t ^ 0x691e72ca,
+        t ^ 0xb40cc1b8,
+    ];
+    std::array::from_fn(|k| u32_to_f32_norm(owen_scramble_rev(sobol[k], hash(lanes[k])).reverse_bits()))
+}
+
 /// A 64-bit finaliser (SplitMix64 / Stafford variant 13): a bijective hash.
 #[inline]
 pub fn mix64(mut z: u64) -> u64 {
@@ -248,6 +294,25 @@ mod tests {
             // Uniform: mean 1/2 (σ of the mean ≈ 0.0045 for independent), variance 1/12.
             assert!((m - 0.5).abs() < 0.02, "{kind:?} mean {m}");
             assert!((v - 1.0 / 12.0).abs() < 0.01, "{kind:?} var {v}");
+        }
+    }
+
+    #[test]
+    fn set_8d_is_two_set_4d() {
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            for (pixel, index) in [(0u64, 0u32), (17, 5), (123_456, 1023), (9, SOBOL_MAX_SAMPLES + 3)] {
+                for d in (0..4 * TABLE_SETS + 16).step_by(4) {
+                    let mut a = SampleStream::new(kind, 3, pixel, index);
+                    let mut b = a;
+                    let v = a.set_8d(d);
+                    let (x, y) = (b.set_4d(d), b.set_4d(d + 4));
+                    assert_eq!(v[..4], x, "{kind:?} d {d}");
+                    assert_eq!(v[4..], y, "{kind:?} d {d}");
+                    // The stream continues identically.
+                    assert_eq!(a.next_1d(), b.next_1d());
+                    assert_eq!(a.dimension(), b.dimension());
+                }
+            }
         }
     }
 
