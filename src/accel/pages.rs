@@ -46,15 +46,15 @@ unsafe impl<T: Copy + Send> Send for PageVec<T> {}
 unsafe impl<T: Copy + Sync> Sync for PageVec<T> {}
 
 impl<T: Copy> PageVec<T> {
-    /// An empty vector with room for `cap` elements (mapped when they need
-    /// at least [`MIN_BYTES`]; an untouched mapping costs no memory, so an
-    /// upper bound is a fine capacity).
+    /// An empty vector with room for `cap` elements: mapped when they need
+    /// at least [`MIN_BYTES`]. An untouched mapping costs no memory, so an
+    /// upper bound is a fine capacity. Where no mapping can be made (other
+    /// systems, strict overcommit), a large vector starts empty on the heap
+    /// and grows as it is filled, so an upper bound reserves nothing there.
     pub(crate) fn with_capacity(cap: usize) -> PageVec<T> {
         let bytes = cap.saturating_mul(std::mem::size_of::<T>());
         if bytes >= MIN_BYTES {
-            if let Some(v) = Self::map(cap) {
-                return v;
-            }
+            return Self::map(cap).unwrap_or_else(|| Self::from_heap(Vec::new()));
         }
         Self::from_heap(Vec::with_capacity(cap))
     }
@@ -95,6 +95,10 @@ impl<T: Copy> PageVec<T> {
     #[allow(unsafe_code)]
     fn map(cap: usize) -> Option<PageVec<T>> {
         if std::mem::align_of::<T>() > 4096 || std::mem::size_of::<T>() == 0 {
+            return None;
+        }
+        #[cfg(test)]
+        if tests::NO_MAP.with(|f| f.get()) {
             return None;
         }
         let bytes = cap.checked_mul(std::mem::size_of::<T>())?.checked_add(HUGE - 1)? & !(HUGE - 1);
@@ -152,15 +156,24 @@ impl<T: Copy> PageVec<T> {
     #[cold]
     fn grow(&mut self) {
         let room = (self.cap * 2).max(4);
-        if self.is_mapped() || room.saturating_mul(std::mem::size_of::<T>()) >= MIN_BYTES {
-            let mut bigger = Self::with_capacity(room);
-            bigger.extend_from_slice(self);
-            *self = bigger;
-        } else {
-            let mut v = std::mem::replace(self, Self::from_heap(Vec::new())).into_heap();
-            v.reserve(1);
-            *self = Self::from_heap(v);
+        if room.saturating_mul(std::mem::size_of::<T>()) >= MIN_BYTES {
+            if let Some(mut bigger) = Self::map(room) {
+                // Fits without growing: `room > len`.
+                bigger.extend_from_slice(self);
+                *self = bigger;
+                return;
+            }
         }
+        // No (new) mapping: grow on the heap.
+        let mut v = if self.is_mapped() {
+            let mut v = Vec::with_capacity(room);
+            v.extend_from_slice(self);
+            v
+        } else {
+            std::mem::replace(self, Self::from_heap(Vec::new())).into_heap()
+        };
+        v.reserve(1);
+        *self = Self::from_heap(v);
     }
 
     /// Appends all of `xs`.
@@ -250,6 +263,27 @@ impl<T: Copy + std::fmt::Debug> std::fmt::Debug for PageVec<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    thread_local! {
+        /// Makes `map` fail on this thread, as without huge-page support.
+        pub(super) static NO_MAP: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    #[test]
+    fn without_mappings_large_vectors_grow_on_the_heap() {
+        NO_MAP.with(|f| f.set(true));
+        let n = 3 * MIN_BYTES / 8;
+        let mut a = PageVec::with_capacity(16 * n);
+        assert!(!a.is_mapped());
+        for i in 0..n as u64 {
+            a.push(i);
+        }
+        assert!(!a.is_mapped());
+        assert!(a.iter().enumerate().all(|(i, &x)| x == i as u64));
+        let b = PageVec::from_vec(a.to_vec());
+        assert_eq!(&b[..], &a[..]);
+        NO_MAP.with(|f| f.set(false));
+    }
 
     #[test]
     fn small_vectors_stay_on_the_heap() {
