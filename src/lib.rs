@@ -13,7 +13,7 @@
 // detection: `render::Isa`, `render::v3_enabled`) and for the BVH
 // traversal stack, whose uninitialised entries are read only below the
 // length `push` raised (`accel::TraversalStack::pop`), and for the
-// huge-page mapping of large BVH arrays (`accel::pages::PageArray`: mmap,
+// huge-page mapping of large BVH arrays (`accel::pages::PageVec`: mmap,
 // madvise, the slice view, munmap).
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is the idiom that also rejects NaN; we use it on purpose.

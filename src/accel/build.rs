@@ -235,10 +235,7 @@ pub(super) fn build(triangles: &[[Vec3; 3]]) -> (PageVec<Node>, Vec<u32>, Aabb) 
     // One reference per triangle, written in place in parallel (in huge
     // pages when large, see `pages`); the rare invalid triangles leave a
     // marked reference, removed afterwards.
-    let mut refs = PageVec::with_capacity(triangles.len());
-    for _ in 0..triangles.len() {
-        refs.push(Ref::INVALID);
-    }
+    let mut refs = PageVec::from_elem(Ref::INVALID, triangles.len());
     let invalid = AtomicBool::new(false);
     refs.par_iter_mut().zip(triangles.par_iter().enumerate()).for_each(|(r, it)| match valid(it) {
         Some(v) => *r = v,
@@ -361,8 +358,7 @@ fn build_children_par<const MERGE: bool>(
     let (left_end, nodes) = shared.into_inner().unwrap();
     let Some(right_nodes) = right_nodes else { return left_end.unwrap() };
     let base = nodes.len();
-    for &nd in right_nodes.iter() {
-        let mut nd = nd;
+    for mut nd in right_nodes.iter().copied() {
         if nd.count() == 0 {
             nd.set_offset(nd.offset() + base as u32);
         }

@@ -75,9 +75,23 @@ impl<T: Copy> PageVec<T> {
     fn from_heap(v: Vec<T>) -> PageVec<T> {
         let mut v = std::mem::ManuallyDrop::new(v);
         let (len, cap) = (v.len(), v.capacity());
-        // A Vec's pointer is never null (dangling but aligned when unallocated).
-        let ptr = NonNull::new(v.as_mut_ptr()).unwrap_or(NonNull::dangling());
+        // The buffer's start (dangling but aligned when unallocated).
+        let ptr = NonNull::from(v.as_mut_slice()).cast::<T>();
         PageVec { ptr, len, cap, mapped: 0 }
+    }
+
+    /// `n` copies of `x`.
+    pub(crate) fn from_elem(x: T, n: usize) -> PageVec<T> {
+        let mut v = Self::with_capacity(n);
+        for _ in 0..n {
+            v.push(x);
+        }
+        v
+    }
+
+    /// Takes the heap `Vec` out (`mapped == 0`), leaving an empty vector.
+    fn take_heap(&mut self) -> Vec<T> {
+        std::mem::replace(self, Self::from_heap(Vec::new())).into_heap()
     }
 
     /// The heap `Vec` this vector's buffer belongs to (`mapped == 0`).
@@ -170,7 +184,7 @@ impl<T: Copy> PageVec<T> {
             v.extend_from_slice(self);
             v
         } else {
-            std::mem::replace(self, Self::from_heap(Vec::new())).into_heap()
+            self.take_heap()
         };
         v.reserve(1);
         *self = Self::from_heap(v);
@@ -188,7 +202,7 @@ impl<T: Copy> PageVec<T> {
     #[allow(unsafe_code)]
     pub(crate) fn shrink_to_fit(&mut self) {
         if !self.is_mapped() {
-            let mut v = std::mem::replace(self, Self::from_heap(Vec::new())).into_heap();
+            let mut v = self.take_heap();
             v.shrink_to_fit();
             *self = Self::from_heap(v);
             return;
@@ -236,7 +250,7 @@ impl<T: Copy> Drop for PageVec<T> {
     fn drop(&mut self) {
         if !self.is_mapped() {
             // Frees the heap buffer.
-            drop(std::mem::replace(self, Self::from_heap(Vec::new())).into_heap());
+            drop(self.take_heap());
             return;
         }
         #[cfg(target_os = "linux")]
@@ -251,12 +265,6 @@ impl<T: Copy> Drop for PageVec<T> {
 impl<T: Copy> Clone for PageVec<T> {
     fn clone(&self) -> PageVec<T> {
         PageVec::from_vec(self.to_vec())
-    }
-}
-
-impl<T: Copy + std::fmt::Debug> std::fmt::Debug for PageVec<T> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_list().entries(self.iter()).finish()
     }
 }
 

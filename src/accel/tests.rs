@@ -243,6 +243,7 @@ fn large_tree_in_mapped_pages_matches_brute_force() {
     let valid: Vec<[Vec3; 3]> =
         tris.iter().map(|t| if t.iter().all(|v| v.is_finite()) { *t } else { [Vec3::ZERO; 3] }).collect();
     let bvh = Bvh::build(&tris);
+    #[cfg(target_os = "linux")]
     assert!(bvh.blocks.is_mapped(), "{} blocks", bvh.blocks.len());
     assert_eq!(bvh.len(), tris.len() - tris.len().div_ceil(997));
     validate(&bvh, &tris);

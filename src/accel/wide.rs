@@ -166,10 +166,7 @@ struct Plan {
 fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> PageVec<Plan> {
     let none = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0) };
     // 52 bytes per binary node: in huge pages when many (see `pages`).
-    let mut plans = PageVec::with_capacity(nodes.len());
-    for _ in 0..nodes.len() {
-        plans.push(none);
-    }
+    let mut plans = PageVec::from_elem(none, nodes.len());
     for i in (0..nodes.len()).rev() {
         if is_leaf(i) {
             continue;

@@ -220,6 +220,9 @@ fn sobol_4d(shuffled_rev_index: u32, set: u32, seed: u32) -> [f32; 4] {
     scramble_4d(sobol_burley::parts::sobol_int4_rev(shuffled_rev_index, set), set, seed)
 }
 
+/// Per-dimension scramble keys of a set's four lanes (`sobol_burley::sample_4d`).
+const LANE_KEYS: [u32; 4] = [0x912f69ba, 0x174f18ab, 0x691e72ca, 0xb40cc1b8];
+
 /// The Owen scramble and float conversion of `sobol_burley::sample_4d`,
 /// applied to the unscrambled point `sobol` of set `set`.
 ///
@@ -232,7 +235,8 @@ fn scramble_4d(sobol: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 4
     use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};
     let sobol: [u32; 4] = sobol.into();
     let s = seed.wrapping_mul(0x9c8f2d3b) ^ set;
-    let lanes = [s ^ 0x912f69ba, s ^ 0x174f18ab, s ^ 0x691e72ca, s ^ 0xb40cc1b8];
+    let [k0, k1, k2, k3] = LANE_KEYS;
+    let lanes = [s ^ k0, s ^ k1, s ^ k2, s ^ k3];
     std::array::from_fn(|k| u32_to_f32_norm(owen_scramble_rev(sobol[k], hash(lanes[k])).reverse_bits()))
 }
 
@@ -246,16 +250,8 @@ fn scramble_8d(a: sobol_burley::parts::Int4, b: sobol_burley::parts::Int4, set: 
     let sobol = [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]];
     let m = seed.wrapping_mul(0x9c8f2d3b);
     let (s, t) = (m ^ set, m ^ (set + 1));
-    let lanes = [
-        s ^ 0x912f69ba,
-        s ^ 0x174f18ab,
-        s ^ 0x691e72ca,
-        s ^ 0xb40cc1b8,
-        t ^ 0x912f69ba,
-        t ^ 0x174f18ab,
-        t ^ 0x691e72ca,
-        t ^ 0xb40cc1b8,
-    ];
+    let [k0, k1, k2, k3] = LANE_KEYS;
+    let lanes = [s ^ k0, s ^ k1, s ^ k2, s ^ k3, t ^ k0, t ^ k1, t ^ k2, t ^ k3];
     std::array::from_fn(|k| u32_to_f32_norm(owen_scramble_rev(sobol[k], hash(lanes[k])).reverse_bits()))
 }
 
