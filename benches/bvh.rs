@@ -10,7 +10,7 @@
 //! cost, both builds' times and memory, and whether the answers agree.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, SamplingMode, Throughput};
-use eclat::accel::Bvh;
+use eclat::accel::{Bvh, LeafLayout};
 use eclat::geometry::Ray;
 use eclat::math::Vec3;
 use std::hint::black_box;
@@ -122,6 +122,25 @@ fn sphere_rays() -> Vec<Ray> {
         .collect()
 }
 
+/// The indexed mesh of a triangle soup: bit-identical vertices shared, the
+/// triangles in their order (so hit indices match the soup's).
+fn index_soup(tris: &[[Vec3; 3]]) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut ids = std::collections::HashMap::new();
+    let mut pos = Vec::new();
+    let idx = tris
+        .iter()
+        .map(|t| {
+            t.map(|v| {
+                *ids.entry(v.to_array().map(f32::to_bits)).or_insert_with(|| {
+                    pos.push(v);
+                    (pos.len() - 1) as u32
+                })
+            })
+        })
+        .collect();
+    (pos, idx)
+}
+
 fn report(name: &str, tris: &[[Vec3; 3]], bvh: &Bvh) {
     eprintln!(
         "{name}: {} triangles, {} nodes, {} bytes ({:.1} bytes/triangle)",
@@ -170,6 +189,16 @@ fn bench_bvh(c: &mut Criterion) {
                 }
                 hits
             })
+        });
+        // The compact layout (leaves index the mesh's vertices).
+        let (pos, idx) = index_soup(tris);
+        let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
+        g.bench_function("closest_hit indexed leaves (rays)", |b| {
+            b.iter(|| rays.iter().map(|r| compact.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum::<u32>())
+        });
+        g.bench_function("any_hit indexed leaves (rays)", |b| {
+            let t_max = if tris.len() > 1000 { 2.0 } else { 400.0 };
+            b.iter(|| rays.iter().map(|r| compact.occluded(black_box(r), t_max) as u32).sum::<u32>())
         });
         #[cfg(feature = "embree")]
         {

@@ -3,7 +3,7 @@
 //! interleaved passes (median of [`PASSES`]), build time and memory, and an
 //! agreement check of the answers.
 
-use eclat::accel::{Bvh, EmbreeIsa, EmbreeOptions, EmbreeScene, Hit};
+use eclat::accel::{Bvh, EmbreeIsa, EmbreeOptions, EmbreeScene, Hit, LeafLayout};
 use eclat::geometry::{intersect_triangle, Ray};
 use eclat::math::Vec3;
 use std::hint::black_box;
@@ -135,6 +135,8 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
     let (_, em_ms_all) = embree_build(tris, EmbreeOptions::default());
     let scene = |options| EmbreeScene::with_options(tris, options).expect("Embree scene");
     let robust = scene(EmbreeOptions { robust: true, ..Default::default() });
+    // Embree's memory-saving layout, the counterpart of indexed leaves.
+    let em_compact = scene(EmbreeOptions { compact: true, ..Default::default() });
     // Embree limited to AVX2, the instruction set of Eclat's x86-64-v3 code.
     let avx2 = scene(EmbreeOptions { max_isa: Some(EmbreeIsa::Avx2), ..Default::default() });
     // `Bvh::intersect` / `occluded` run their x86-64-v3 copy where the
@@ -143,12 +145,22 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
         eclat::render::Isa::X86_64V3 => "eclat (x86-64-v3)",
         eclat::render::Isa::Baseline => "eclat (baseline x86-64)",
     };
+    // The compact layout over the same triangles as an indexed mesh.
+    let (pos, idx) = super::index_soup(tris);
+    let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
 
     let kernels: Vec<(&str, Pass, Pass)> = vec![
         (
             eclat_label,
             Box::new(|rs: &[Ray]| rs.iter().map(|r| bvh.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum()),
             Box::new(|rs: &[Ray]| rs.iter().map(|r| bvh.occluded(black_box(r), t_max) as u32).sum()),
+        ),
+        (
+            "eclat (indexed leaves)",
+            Box::new(|rs: &[Ray]| {
+                rs.iter().map(|r| compact.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum()
+            }),
+            Box::new(|rs: &[Ray]| rs.iter().map(|r| compact.occluded(black_box(r), t_max) as u32).sum()),
         ),
         (
             "embree",
@@ -161,6 +173,13 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
                 rs.iter().map(|r| robust.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum()
             }),
             Box::new(|rs: &[Ray]| rs.iter().map(|r| robust.occluded(black_box(r), t_max) as u32).sum()),
+        ),
+        (
+            "embree (compact)",
+            Box::new(|rs: &[Ray]| {
+                rs.iter().map(|r| em_compact.intersect(black_box(r), f32::INFINITY).is_some() as u32).sum()
+            }),
+            Box::new(|rs: &[Ray]| rs.iter().map(|r| em_compact.occluded(black_box(r), t_max) as u32).sum()),
         ),
         (
             "embree (max_isa=avx2)",
@@ -201,6 +220,26 @@ pub fn compare(name: &str, tris: &[[Vec3; 3]], rays: &[Ray], bvh: &Bvh) {
         em.bvh_bytes() as f64 / n,
         em.device_bytes()
     );
+    eprintln!(
+        "  embree (compact) BVH {} B ({:.1} B/triangle)",
+        em_compact.bvh_bytes(),
+        em_compact.bvh_bytes() as f64 / n
+    );
+    // Mesh: 12-byte positions and index triples (the soup's shared vertices).
+    let mesh = pos.len() * 12 + idx.len() * 12;
+    eprintln!(
+        "  with the mesh ({:.1} B/triangle): eclat {:.1} B/triangle; indexed leaves {} B ({:.1} B/triangle with the \
+         index triples, its own copy of the positions included)",
+        mesh as f64 / n,
+        (bvh.memory_bytes() + mesh) as f64 / n,
+        compact.memory_bytes(),
+        (compact.memory_bytes() + idx.len() * 12) as f64 / n
+    );
+    for (i, r) in rays.iter().enumerate() {
+        let (a, b) = (bvh.intersect(r, f32::INFINITY), compact.intersect(r, f32::INFINITY));
+        let bits = |h: Option<Hit>| h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()));
+        assert_eq!(bits(a), bits(b), "ray {i}: indexed leaves must give the same hits");
+    }
     for (label, scene) in [("embree", &em), ("embree (robust)", &robust)] {
         let g = agreement(bvh, scene, rays, t_max);
         eprintln!(

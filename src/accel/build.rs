@@ -224,20 +224,22 @@ fn bin_count(n: usize) -> usize {
     }
 }
 
-/// Builds the tree. Returns the nodes, the input index of each leaf-ordered
-/// triangle and the exact bounds of the valid triangles.
-pub(super) fn build(triangles: &[[Vec3; 3]]) -> (PageVec<Node>, Vec<u32>, Aabb) {
-    let valid = |(i, t): (usize, &[Vec3; 3])| t.iter().all(|v| v.is_finite()).then(|| Ref::new(t, i as u32));
+/// Builds the tree over `n` triangles, `triangle(i)` giving the vertices of
+/// triangle `i` (`None`, like a non-finite vertex, skips it). Returns the
+/// nodes, the input index of each leaf-ordered triangle and the exact bounds
+/// of the valid triangles.
+pub(super) fn build(n: usize, triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync) -> (PageVec<Node>, Vec<u32>, Aabb) {
+    let valid = |i: usize| triangle(i).filter(|t| t.iter().all(|v| v.is_finite())).map(|t| Ref::new(&t, i as u32));
     // Small inputs stay on the calling thread (waking the pool costs more).
-    if triangles.len() < PAR_SPLIT {
-        return build_refs::<true>(PageVec::from_vec(triangles.iter().enumerate().filter_map(valid).collect()));
+    if n < PAR_SPLIT {
+        return build_refs::<true>(PageVec::from_vec((0..n).filter_map(valid).collect()));
     }
     // One reference per triangle, written in place in parallel (in huge
     // pages when large, see `pages`); the rare invalid triangles leave a
     // marked reference, removed afterwards.
-    let mut refs = PageVec::from_elem(Ref::INVALID, triangles.len());
+    let mut refs = PageVec::from_elem(Ref::INVALID, n);
     let invalid = AtomicBool::new(false);
-    refs.par_iter_mut().zip(triangles.par_iter().enumerate()).for_each(|(r, it)| match valid(it) {
+    refs.par_iter_mut().enumerate().for_each(|(i, r)| match valid(i) {
         Some(v) => *r = v,
         None => invalid.store(true, Ordering::Relaxed),
     });

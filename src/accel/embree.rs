@@ -41,6 +41,9 @@ pub struct EmbreeOptions {
     /// Build with `RTC_SCENE_FLAG_ROBUST` (watertight triangle test, no
     /// accuracy-reducing optimisations).
     pub robust: bool,
+    /// Build with `RTC_SCENE_FLAG_COMPACT` (Embree's memory-saving layout:
+    /// leaves index the vertex buffer instead of copying the vertices).
+    pub compact: bool,
     /// Highest instruction set Embree may use (device config `max_isa=`);
     /// `None` lets it pick the best one the processor has.
     pub max_isa: Option<EmbreeIsa>,
@@ -87,8 +90,15 @@ impl EmbreeScene {
         });
 
         let mut scene = device.create_scene()?;
+        let mut flags = SceneFlags::NONE;
         if options.robust {
-            scene.set_flags(SceneFlags::ROBUST);
+            flags |= SceneFlags::ROBUST;
+        }
+        if options.compact {
+            flags |= SceneFlags::COMPACT;
+        }
+        if flags != SceneFlags::NONE {
+            scene.set_flags(flags);
         }
         if !triangles.is_empty() {
             let n = triangles.len();

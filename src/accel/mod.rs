@@ -63,9 +63,10 @@ pub use boxes::BoxBvh;
 pub use embree::{EmbreeError, EmbreeIsa, EmbreeOptions, EmbreeScene};
 pub use tree::{BoxTree, BoxTreeNode};
 
-use crate::geometry::intersect::WatertightRay;
+use crate::geometry::intersect::{Sheared4, WatertightRay};
 use crate::geometry::{Aabb, Ray};
 use crate::math::{Vec3, Vec4};
+use pages::PageVec;
 
 /// Largest number of triangles in a leaf.
 pub const MAX_LEAF: usize = 4;
@@ -227,19 +228,17 @@ pub struct Bvh {
     #[cfg(test)]
     nodes: Vec<Node>,
     /// Traversal nodes: 8-wide, collapsed from the binary build (see [`wide`]).
-    wide: pages::PageVec<wide::WideNode>,
+    wide: PageVec<wide::WideNode>,
     /// Number of binary nodes the builder produced.
     binary_nodes: usize,
     /// The whole tree when it is a single leaf.
     root_leaf: Option<LeafRef>,
     /// Triangle vertices in leaf order (kept for the structural tests only;
-    /// traversal uses `blocks`).
+    /// traversal uses `leaves`).
     #[cfg(test)]
     tris: Vec<[Vec3; 3]>,
-    /// The triangles of the leaves in SIMD layout, several small leaves
-    /// sharing a block; leaf children of `wide` (and `root_leaf`) name a
-    /// block and their lanes in it.
-    blocks: pages::PageVec<tri4::TriBlock>,
+    /// The leaf triangles.
+    leaves: Leaves,
     /// For each entry of `tris`, the caller's triangle index (kept for the
     /// structural tests only; the blocks hold the indices of their lanes).
     #[cfg(test)]
@@ -250,12 +249,11 @@ pub struct Bvh {
     bounds: Aabb,
     /// SAH cost of the binary build (see [`Bvh::sah_cost`]).
     sah: f32,
-    /// `render::v3_enabled()` when the BVH was built (the answer is fixed
-    /// for the process): queries then run the x86-64-v3 traversal copies.
-    /// Read from here, it costs a field load per query instead of a
+    /// The traversal copy queries run, for `render::v3_enabled()` when the
+    /// BVH was built (the answer is fixed for the process) and the leaf
+    /// layout. Read from here, it costs a field load per query instead of a
     /// `OnceLock` check.
-    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-    v3: bool,
+    kernel: Kernel,
 }
 
 /// A leaf of the traversal tree: a triangle block and the bit mask of the
@@ -264,6 +262,73 @@ pub struct Bvh {
 struct LeafRef {
     block: u32,
     mask: u32,
+}
+
+/// How a [`Bvh`] stores the triangles of its leaves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LeafLayout {
+    /// The vertices copied into the leaf blocks in SIMD layout: the fastest
+    /// tests, about 45 bytes per triangle.
+    #[default]
+    Vertices,
+    /// Vertex indices into one copy of the mesh's positions held by the BVH:
+    /// about 16 bytes per triangle plus 16 per vertex (a closed mesh has
+    /// about half as many vertices as triangles), for a gather of the
+    /// vertices per leaf test. For scenes that would not fit otherwise.
+    Indexed,
+}
+
+/// The traversal copy a [`Bvh`]'s queries run: portable or compiled for
+/// x86-64-v3 (with the 256-bit node test), for either leaf layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+enum Kernel {
+    Portable,
+    PortableIndexed,
+    V3,
+    V3Indexed,
+}
+
+/// The leaf triangles in one of the two layouts (the other's arrays empty).
+#[derive(Clone, Default)]
+struct Leaves {
+    layout: LeafLayout,
+    /// [`LeafLayout::Vertices`]: the triangles of the leaves in SIMD
+    /// layout, several small leaves sharing a block; leaf children of `wide`
+    /// (and `root_leaf`) name a block and their lanes in it.
+    blocks: PageVec<tri4::TriBlock>,
+    /// [`LeafLayout::Indexed`]: the same blocks holding vertex indices.
+    iblocks: PageVec<tri4::IndexBlock>,
+    /// [`LeafLayout::Indexed`]: the vertices `iblocks` index, `w = 0`.
+    positions: PageVec<Vec4>,
+}
+
+/// Collapses the binary `nodes` into the traversal tree and packs its leaves
+/// (slots mapped to the caller's triangles by `prims`) into blocks written by
+/// `set`.
+fn pack<B: tri4::Block>(
+    nodes: &[Node],
+    prims: &[u32],
+    set: impl Fn(&mut B, usize, u32),
+) -> (PageVec<wide::WideNode>, Option<LeafRef>, PageVec<B>) {
+    let (mut wide, root) = wide::collapse(nodes);
+    // Leaf children point at their triangle block and lanes instead of the
+    // first slot. A leaf opens at most one block, and a binary tree of n
+    // nodes has (n + 1) / 2 leaves.
+    let mut packer = tri4::Packer::new(set, prims, nodes.len() / 2 + 1);
+    let root_leaf = root.map(|(first, count)| {
+        let (block, mask) = packer.place(first, count as usize);
+        LeafRef { block, mask }
+    });
+    for w in wide.iter_mut() {
+        for k in 0..wide::WIDTH {
+            if w.count[k] > 0 {
+                let (block, mask) = packer.place(w.index[k], w.count[k] as usize);
+                (w.index[k], w.count[k]) = (block, mask as u8);
+            }
+        }
+    }
+    (wide, root_leaf, packer.finish())
 }
 
 /// The set bits of a lane `mask` (the eight child slots of a wide node, the
@@ -287,8 +352,8 @@ fn lanes(mut mask: u32) -> impl Iterator<Item = usize> {
 fn node_hits<const AVX: bool>(node: &wide::WideNode, rb: &RayBoxes, t_max: f32) -> (u32, [f32; wide::WIDTH]) {
     #[cfg(target_arch = "x86_64")]
     if AVX {
-        // SAFETY: `AVX = true` is instantiated only inside `intersect_v3`
-        // and `occluded_v3`, which run after `render::v3_enabled`.
+        // SAFETY: `AVX = true` is instantiated only inside the `*_v3*`
+        // traversal copies, which run after `render::v3_enabled`.
         return unsafe { node.hits_avx(rb, t_max, SLAB_SCALE) };
     }
     node.hits(rb, t_max, SLAB_SCALE)
@@ -320,7 +385,7 @@ impl RayBoxes {
 
 impl Bvh {
     /// Binned-SAH build over `triangles`; `prim` in hits is the index into
-    /// `triangles`.
+    /// `triangles`. The leaves copy the vertices ([`LeafLayout::Vertices`]).
     ///
     /// Triangles with a non-finite vertex are skipped (never hit); zero-area
     /// triangles are kept (they are never hit either). Never panics on
@@ -330,29 +395,85 @@ impl Bvh {
     /// With 2^30 triangles or more (indices are stored in float lanes).
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
-        let (nodes, prims, bounds) = build::build(triangles);
+        let (nodes, prims, bounds) = build::build(triangles.len(), |i| Some(triangles[i]));
         #[cfg(test)]
-        let tris: Vec<[Vec3; 3]> = prims.iter().map(|&i| triangles[i as usize]).collect();
-        let (mut wide, root) = wide::collapse(&nodes);
-        // Leaf children point at their triangle block and lanes instead of
-        // the first slot. A leaf opens at most one block, and a binary tree
-        // of n nodes has (n + 1) / 2 leaves.
-        let mut packer = tri4::Packer::new(triangles, &prims, nodes.len() / 2 + 1);
-        let root_leaf = root.map(|(first, count)| {
-            let (block, mask) = packer.place(first, count as usize);
-            LeafRef { block, mask }
-        });
-        for w in wide.iter_mut() {
-            for k in 0..wide::WIDTH {
-                if w.count[k] > 0 {
-                    let (block, mask) = packer.place(w.index[k], w.count[k] as usize);
-                    (w.index[k], w.count[k]) = (block, mask as u8);
-                }
+        let tris = prims.iter().map(|&i| triangles[i as usize]).collect();
+        let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::soup_lanes(triangles));
+        let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
+        Bvh::assemble(
+            &nodes,
+            prims,
+            bounds,
+            wide,
+            root_leaf,
+            leaves,
+            #[cfg(test)]
+            tris,
+        )
+    }
+
+    /// Binned-SAH build over the indexed mesh `positions` / `indices`, with
+    /// the leaves in `layout`; `prim` in hits is the index into `indices`.
+    /// The same tree, and bit for bit the same hits, as [`Bvh::build`] over
+    /// the mesh's triangle soup, in either layout.
+    ///
+    /// [`LeafLayout::Indexed`] keeps one copy of `positions` in the BVH
+    /// (16 bytes per vertex) and the leaves' vertex indices instead of
+    /// their vertices. Triangles with an index out of range or a non-finite
+    /// vertex are skipped.
+    ///
+    /// # Panics
+    /// With 2^30 triangles or more.
+    pub fn build_indexed(positions: &[Vec3], indices: &[[u32; 3]], layout: LeafLayout) -> Bvh {
+        assert!(indices.len() < MAX_TRIANGLES, "Bvh::build_indexed supports fewer than 2^30 triangles");
+        let np = positions.len();
+        let triangle = |i: usize| {
+            let t = indices[i];
+            t.iter().all(|&k| (k as usize) < np).then(|| t.map(|k| positions[k as usize]))
+        };
+        let (nodes, prims, bounds) = build::build(indices.len(), triangle);
+        #[cfg(test)]
+        let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
+        let leaves = match layout {
+            LeafLayout::Vertices => {
+                let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::mesh_lanes(positions, indices));
+                (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
-        }
-        let blocks = packer.finish();
+            LeafLayout::Indexed => {
+                let (wide, root_leaf, iblocks) = pack(&nodes, &prims, tri4::index_lanes(indices));
+                let positions = if prims.is_empty() {
+                    PageVec::with_capacity(0)
+                } else {
+                    PageVec::from_vec(positions.iter().map(|p| p.extend(0.0)).collect())
+                };
+                (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
+            }
+        };
+        let (wide, root_leaf, leaves) = leaves;
+        Bvh::assemble(
+            &nodes,
+            prims,
+            bounds,
+            wide,
+            root_leaf,
+            leaves,
+            #[cfg(test)]
+            tris,
+        )
+    }
+
+    /// The BVH from its built parts.
+    fn assemble(
+        nodes: &[Node],
+        prims: Vec<u32>,
+        bounds: Aabb,
+        wide: PageVec<wide::WideNode>,
+        root_leaf: Option<LeafRef>,
+        leaves: Leaves,
+        #[cfg(test)] tris: Vec<[Vec3; 3]>,
+    ) -> Bvh {
         Bvh {
-            sah: build::sah_cost(&nodes),
+            sah: build::sah_cost(nodes),
             binary_nodes: nodes.len(),
             #[cfg(test)]
             nodes: nodes.to_vec(),
@@ -360,13 +481,23 @@ impl Bvh {
             root_leaf,
             #[cfg(test)]
             tris,
-            blocks,
             len: prims.len(),
             #[cfg(test)]
             prims,
             bounds,
-            v3: crate::render::v3_enabled(),
+            kernel: match (crate::render::v3_enabled(), leaves.layout) {
+                (false, LeafLayout::Vertices) => Kernel::Portable,
+                (false, LeafLayout::Indexed) => Kernel::PortableIndexed,
+                (true, LeafLayout::Vertices) => Kernel::V3,
+                (true, LeafLayout::Indexed) => Kernel::V3Indexed,
+            },
+            leaves,
         }
+    }
+
+    /// How the leaf triangles are stored.
+    pub fn layout(&self) -> LeafLayout {
+        self.leaves.layout
     }
 
     /// Closest hit with `t` in `(0, t_max)`.
@@ -377,23 +508,28 @@ impl Bvh {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
-        if self.v3 {
-            // SAFETY: `v3` is `render::v3_enabled()`, which checked that the
-            // processor has every feature `intersect_v3` is compiled with.
+        if self.kernel == Kernel::V3 {
+            // SAFETY: the v3 kernels are chosen only when
+            // `render::v3_enabled()` holds, which checked that the processor
+            // has every feature the v3 copies are compiled with.
             return unsafe { self.intersect_v3(ray, t_max) };
         }
-        self.intersect_isa::<false>(ray, t_max)
+        if self.kernel != Kernel::Portable {
+            return self.intersect_indexed(ray, t_max);
+        }
+        self.intersect_isa::<false, false>(ray, t_max)
     }
 
-    /// [`Bvh::intersect`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`].
+    /// [`Bvh::intersect`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`],
+    /// `IDX` the [`LeafLayout::Indexed`] leaves.
     #[inline(always)]
-    fn intersect_isa<const AVX: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+    fn intersect_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
         let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
-            0 => self.closest::<0, _, AVX>(&wr, ray, t_max, all),
-            1 => self.closest::<1, _, AVX>(&wr, ray, t_max, all),
-            _ => self.closest::<2, _, AVX>(&wr, ray, t_max, all),
+            0 => self.closest::<0, _, AVX, IDX>(&wr, ray, t_max, all),
+            1 => self.closest::<1, _, AVX, IDX>(&wr, ray, t_max, all),
+            _ => self.closest::<2, _, AVX, IDX>(&wr, ray, t_max, all),
         }
     }
 
@@ -402,7 +538,27 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
     fn intersect_v3(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_isa::<true>(ray, t_max)
+        self.intersect_isa::<true, false>(ray, t_max)
+    }
+
+    /// [`Bvh::intersect_v3`] for [`LeafLayout::Indexed`] leaves.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn intersect_v3_indexed(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, true>(ray, t_max)
+    }
+
+    /// [`Bvh::intersect`] for [`LeafLayout::Indexed`] leaves, out of line so the
+    /// callers of the common layout stay small.
+    #[inline(never)]
+    #[allow(unsafe_code)]
+    fn intersect_indexed(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::V3Indexed {
+            // SAFETY: as in `intersect`.
+            return unsafe { self.intersect_v3_indexed(ray, t_max) };
+        }
+        self.intersect_isa::<false, true>(ray, t_max)
     }
 
     /// Closest hit with `t` in `(0, t_max)` among the candidate hits that
@@ -416,10 +572,17 @@ impl Bvh {
         }
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
+        if self.leaves.layout == LeafLayout::Indexed {
+            return match wr.kz {
+                0 => self.closest::<0, _, false, true>(&wr, ray, t_max, accept),
+                1 => self.closest::<1, _, false, true>(&wr, ray, t_max, accept),
+                _ => self.closest::<2, _, false, true>(&wr, ray, t_max, accept),
+            };
+        }
         match wr.kz {
-            0 => self.closest::<0, _, false>(&wr, ray, t_max, accept),
-            1 => self.closest::<1, _, false>(&wr, ray, t_max, accept),
-            _ => self.closest::<2, _, false>(&wr, ray, t_max, accept),
+            0 => self.closest::<0, _, false, false>(&wr, ray, t_max, accept),
+            1 => self.closest::<1, _, false, false>(&wr, ray, t_max, accept),
+            _ => self.closest::<2, _, false, false>(&wr, ray, t_max, accept),
         }
     }
 
@@ -432,10 +595,17 @@ impl Bvh {
         }
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
+        if self.leaves.layout == LeafLayout::Indexed {
+            return match wr.kz {
+                0 => self.any::<0, _, false, true>(&wr, ray, t_max, accept),
+                1 => self.any::<1, _, false, true>(&wr, ray, t_max, accept),
+                _ => self.any::<2, _, false, true>(&wr, ray, t_max, accept),
+            };
+        }
         match wr.kz {
-            0 => self.any::<0, _, false>(&wr, ray, t_max, accept),
-            1 => self.any::<1, _, false>(&wr, ray, t_max, accept),
-            _ => self.any::<2, _, false>(&wr, ray, t_max, accept),
+            0 => self.any::<0, _, false, false>(&wr, ray, t_max, accept),
+            1 => self.any::<1, _, false, false>(&wr, ray, t_max, accept),
+            _ => self.any::<2, _, false, false>(&wr, ray, t_max, accept),
         }
     }
 
@@ -448,22 +618,28 @@ impl Bvh {
             return false;
         }
         #[cfg(target_arch = "x86_64")]
-        if self.v3 {
-            // SAFETY: as in `intersect`.
+        if self.kernel == Kernel::V3 {
+            // SAFETY: the v3 kernels are chosen only when
+            // `render::v3_enabled()` holds, which checked that the processor
+            // has every feature the v3 copies are compiled with.
             return unsafe { self.occluded_v3(ray, t_max) };
         }
-        self.occluded_isa::<false>(ray, t_max)
+        if self.kernel != Kernel::Portable {
+            return self.occluded_indexed(ray, t_max);
+        }
+        self.occluded_isa::<false, false>(ray, t_max)
     }
 
-    /// [`Bvh::occluded`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`].
+    /// [`Bvh::occluded`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`],
+    /// `IDX` the [`LeafLayout::Indexed`] leaves.
     #[inline(always)]
-    fn occluded_isa<const AVX: bool>(&self, ray: &Ray, t_max: f32) -> bool {
+    fn occluded_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> bool {
         let wr = WatertightRay::new(ray);
         let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
-            0 => self.any::<0, _, AVX>(&wr, ray, t_max, all),
-            1 => self.any::<1, _, AVX>(&wr, ray, t_max, all),
-            _ => self.any::<2, _, AVX>(&wr, ray, t_max, all),
+            0 => self.any::<0, _, AVX, IDX>(&wr, ray, t_max, all),
+            1 => self.any::<1, _, AVX, IDX>(&wr, ray, t_max, all),
+            _ => self.any::<2, _, AVX, IDX>(&wr, ray, t_max, all),
         }
     }
 
@@ -472,7 +648,27 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
     fn occluded_v3(&self, ray: &Ray, t_max: f32) -> bool {
-        self.occluded_isa::<true>(ray, t_max)
+        self.occluded_isa::<true, false>(ray, t_max)
+    }
+
+    /// [`Bvh::occluded_v3`] for [`LeafLayout::Indexed`] leaves.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn occluded_v3_indexed(&self, ray: &Ray, t_max: f32) -> bool {
+        self.occluded_isa::<true, true>(ray, t_max)
+    }
+
+    /// [`Bvh::occluded`] for [`LeafLayout::Indexed`] leaves, out of line so the
+    /// callers of the common layout stay small.
+    #[inline(never)]
+    #[allow(unsafe_code)]
+    fn occluded_indexed(&self, ray: &Ray, t_max: f32) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::V3Indexed {
+            // SAFETY: as in `occluded`.
+            return unsafe { self.occluded_v3_indexed(ray, t_max) };
+        }
+        self.occluded_isa::<false, true>(ray, t_max)
     }
 
     /// Bounds of all (valid) triangles; [`Aabb::EMPTY`] when empty.
@@ -493,11 +689,15 @@ impl Bvh {
         self.sah
     }
 
-    /// Bytes held by the BVH: nodes and triangle blocks (which hold the
-    /// triangles' indices too).
+    /// Bytes held by the BVH: nodes and leaf blocks (which hold the
+    /// triangles' indices too), and in the [`LeafLayout::Indexed`] layout
+    /// its copy of the positions.
     pub fn memory_bytes(&self) -> usize {
+        let l = &self.leaves;
         self.wide.len() * std::mem::size_of::<wide::WideNode>()
-            + self.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
+            + l.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
+            + l.iblocks.len() * std::mem::size_of::<tri4::IndexBlock>()
+            + l.positions.len() * std::mem::size_of::<Vec4>()
     }
 
     /// Number of triangles stored (input triangles minus skipped non-finite ones).
@@ -514,7 +714,7 @@ impl Bvh {
     #[inline(always)]
     /// `accept(t, b1, b2, prim)` filters candidate hits; a constant `true`
     /// compiles away.
-    fn closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool>(
+    fn closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -525,7 +725,7 @@ impl Bvh {
         let mut best_t = t_max;
         let mut best: Option<(u32, f32, f32)> = None;
         let mut leaf = |c: LeafRef, best_t: &mut f32, best: &mut Option<(u32, f32, f32)>| {
-            self.leaf_closest::<K, F>(wr, c, best_t, best, &mut accept)
+            self.leaf_closest::<K, F, IDX>(wr, c, best_t, best, &mut accept)
         };
         if let Some(root) = self.root_leaf {
             leaf(root, &mut best_t, &mut best);
@@ -590,7 +790,7 @@ impl Bvh {
     /// Closest-hit test of leaf `c`: narrows `best_t` / `best` to the
     /// nearest accepted hit (always inlined into the traversal loop).
     #[inline(always)]
-    fn leaf_closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn leaf_closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         c: LeafRef,
@@ -598,12 +798,11 @@ impl Bvh {
         best: &mut Option<(u32, f32, f32)>,
         accept: &mut F,
     ) {
-        let block = &self.blocks[c.block as usize];
-        let (candidates, sheared) = block.candidates::<K>(wr, c.mask);
+        let (candidates, sheared, prims) = self.leaf_candidates::<K, IDX>(wr, c);
         // Ascending lanes: the scalar test sees the triangles in slot order.
         for j in lanes(candidates) {
             if let Some((t, b1, b2)) = wr.hit_lane(*best_t, &sheared, j) {
-                let prim = block.prim[j];
+                let prim = prims[j];
                 if accept(t, b1, b2, prim) {
                     *best_t = t;
                     *best = Some((prim, b1, b2));
@@ -612,19 +811,38 @@ impl Bvh {
         }
     }
 
+    /// The lanes of leaf `c` that `wr` may hit, their sheared vertices and
+    /// the caller's triangle index of each lane; `IDX`: the leaves are
+    /// [`LeafLayout::Indexed`] (vertices gathered first).
+    #[inline(always)]
+    fn leaf_candidates<const K: usize, const IDX: bool>(
+        &self,
+        wr: &WatertightRay,
+        c: LeafRef,
+    ) -> (u32, Sheared4, &[u32; 4]) {
+        if IDX {
+            let block = &self.leaves.iblocks[c.block as usize];
+            let (m, sheared) = wr.candidates4::<K>(&block.vertices(&self.leaves.positions));
+            (m & c.mask, sheared, &block.prim)
+        } else {
+            let block = &self.leaves.blocks[c.block as usize];
+            let (m, sheared) = block.candidates::<K>(wr, c.mask);
+            (m, sheared, &block.prim)
+        }
+    }
+
     /// Any-hit test of leaf `c` within `(0, t_max)` (always inlined).
     #[inline(always)]
-    fn leaf_any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn leaf_any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         c: LeafRef,
         t_max: f32,
         accept: &mut F,
     ) -> bool {
-        let block = &self.blocks[c.block as usize];
-        let (candidates, sheared) = block.candidates::<K>(wr, c.mask);
+        let (candidates, sheared, prims) = self.leaf_candidates::<K, IDX>(wr, c);
         for j in lanes(candidates) {
-            if wr.hit_lane(t_max, &sheared, j).is_some_and(|(t, b1, b2)| accept(t, b1, b2, block.prim[j])) {
+            if wr.hit_lane(t_max, &sheared, j).is_some_and(|(t, b1, b2)| accept(t, b1, b2, prims[j])) {
                 return true;
             }
         }
@@ -633,14 +851,14 @@ impl Bvh {
 
     /// Any-hit traversal; `K` is the ray's dominant axis.
     #[inline(always)]
-    fn any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool>(
+    fn any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
         t_max: f32,
         mut accept: F,
     ) -> bool {
-        let mut leaf = |c: LeafRef| self.leaf_any::<K, F>(wr, c, t_max, &mut accept);
+        let mut leaf = |c: LeafRef| self.leaf_any::<K, F, IDX>(wr, c, t_max, &mut accept);
         if let Some(root) = self.root_leaf {
             return leaf(root);
         }
@@ -680,7 +898,8 @@ impl fmt::Debug for Bvh {
             .field("triangles", &self.len())
             .field("nodes", &self.node_count())
             .field("wide_nodes", &self.wide.len())
-            .field("blocks", &self.blocks.len())
+            .field("layout", &self.leaves.layout)
+            .field("blocks", &(self.leaves.blocks.len() + self.leaves.iblocks.len()))
             .field("memory_bytes", &self.memory_bytes())
             .field("sah_cost", &self.sah)
             .field("bounds", &self.bounds)

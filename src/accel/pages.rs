@@ -262,6 +262,13 @@ impl<T: Copy> Drop for PageVec<T> {
     }
 }
 
+impl<T: Copy> Default for PageVec<T> {
+    /// An empty vector (no mapping, no allocation).
+    fn default() -> Self {
+        PageVec::with_capacity(0)
+    }
+}
+
 impl<T: Copy> Clone for PageVec<T> {
     fn clone(&self) -> PageVec<T> {
         PageVec::from_vec(self.to_vec())

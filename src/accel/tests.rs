@@ -244,7 +244,7 @@ fn large_tree_in_mapped_pages_matches_brute_force() {
         tris.iter().map(|t| if t.iter().all(|v| v.is_finite()) { *t } else { [Vec3::ZERO; 3] }).collect();
     let bvh = Bvh::build(&tris);
     #[cfg(target_os = "linux")]
-    assert!(bvh.blocks.is_mapped(), "{} blocks", bvh.blocks.len());
+    assert!(bvh.leaves.blocks.is_mapped(), "{} blocks", bvh.leaves.blocks.len());
     assert_eq!(bvh.len(), tris.len() - tris.len().div_ceil(997));
     validate(&bvh, &tris);
     for k in 0..300 {
@@ -277,6 +277,103 @@ fn build_is_deterministic_across_thread_counts() {
         assert!(a.nodes == b.nodes, "nodes differ with {threads} threads");
     }
     validate(&a, &tris);
+}
+
+/// A hit's exact bits, for bit-for-bit comparisons.
+fn hit_bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32)> {
+    h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()))
+}
+
+/// A random indexed mesh of `n` triangles over `n / 2` shared vertices (so
+/// leaves gather vertices from far apart), with a few triangles whose index
+/// is out of range and a vertex that is not finite.
+fn random_mesh(rng: &mut Rng, n: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let nv = n / 2 + 3;
+    let mut pos: Vec<Vec3> = (0..nv).map(|_| rng.vec(-10.0, 10.0)).collect();
+    pos[7] = Vec3::new(f32::NAN, 0.0, 1.0);
+    let mut idx: Vec<[u32; 3]> = (0..n)
+        .map(|_| {
+            let a = (rng.next_u64() % nv as u64) as u32;
+            // Neighbouring vertices, mostly: small triangles.
+            let near = |rng: &mut Rng| ((a as u64 + 1 + rng.next_u64() % 5) % nv as u64) as u32;
+            [a, near(rng), near(rng)]
+        })
+        .collect();
+    // Small triangles need nearby vertices: place vertex k + j close to k.
+    for k in (0..nv).step_by(6) {
+        let c = pos[k];
+        for j in 1..6 {
+            if k + j < nv && k + j != 7 {
+                pos[k + j] = c + rng.vec(-0.5, 0.5);
+            }
+        }
+    }
+    for k in [3, n / 3, n - 1] {
+        idx[k][1] = nv as u32 + 5;
+    }
+    (pos, idx)
+}
+
+#[test]
+fn indexed_layouts_match_the_soup_build_bit_for_bit() {
+    let mut rng = Rng(21);
+    // Below and above the parallel-build threshold.
+    for n in [3_000, 40_000] {
+        let (pos, idx) = random_mesh(&mut rng, n);
+        // The soup of the same triangles, with the out-of-range ones made
+        // non-finite so both skip the same triangles and keep indices.
+        let soup: Vec<[Vec3; 3]> =
+            idx.iter().map(|t| t.map(|i| pos.get(i as usize).copied().unwrap_or(Vec3::splat(f32::NAN)))).collect();
+        let base = Bvh::build(&soup);
+        let expected = soup.iter().filter(|t| t.iter().all(|v| v.is_finite())).count();
+        assert!(expected < n, "the mesh has invalid triangles");
+        assert_eq!(base.len(), expected);
+        for layout in [LeafLayout::Vertices, LeafLayout::Indexed] {
+            let bvh = Bvh::build_indexed(&pos, &idx, layout);
+            assert_eq!(bvh.layout(), layout);
+            assert_eq!(bvh.len(), expected);
+            assert_eq!(bvh.prims, base.prims, "{layout:?}: the same tree");
+            assert!(bvh.nodes == base.nodes, "{layout:?}: the same tree");
+            validate(&bvh, &soup);
+            for k in 0..3000 {
+                let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
+                let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
+                let want = base.intersect(&r, t_max);
+                assert_eq!(hit_bits(bvh.intersect(&r, t_max)), hit_bits(want), "{layout:?} ray {k}");
+                assert_eq!(bvh.occluded(&r, t_max), base.occluded(&r, t_max), "{layout:?} ray {k}");
+                // Filtered queries: reject every other triangle.
+                let odd = |h: &Hit| h.prim % 2 == 1;
+                assert_eq!(
+                    hit_bits(bvh.intersect_filtered(&r, t_max, odd)),
+                    hit_bits(base.intersect_filtered(&r, t_max, odd)),
+                    "{layout:?} ray {k}"
+                );
+                assert_eq!(bvh.occluded_filtered(&r, t_max, odd), base.occluded_filtered(&r, t_max, odd));
+                if k % 10 == 0 {
+                    let brute = brute_closest(&soup, &r, t_max);
+                    assert_eq!(want.map(|h| h.t), brute.map(|b| b.0), "ray {k} against brute force");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn indexed_layout_holds_less_memory() {
+    let (pos, idx) = uv_sphere(256, 128, 1.0);
+    let fast = Bvh::build_indexed(&pos, &idx, LeafLayout::Vertices);
+    let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
+    let per_tri = |b: &Bvh| b.memory_bytes() as f64 / idx.len() as f64;
+    // Blocks of 64 instead of 160 bytes (24 bytes per triangle less in full
+    // blocks), and 16 bytes per vertex (half a vertex per triangle): at
+    // least 15 bytes per triangle less (58.2 against 40.5 when written).
+    assert!(per_tri(&compact) + 15.0 < per_tri(&fast), "{} against {}", per_tri(&compact), per_tri(&fast));
+    // With the caller's index buffer (12 bytes per triangle), within the
+    // 64 bytes per triangle of the memory target.
+    assert!(per_tri(&compact) + 12.0 <= 64.0, "{} bytes per triangle", per_tri(&compact));
+    let empty = Bvh::build_indexed(&pos, &[], LeafLayout::Indexed);
+    assert!(empty.is_empty() && empty.memory_bytes() == 0);
+    assert!(empty.intersect(&Ray::new(Vec3::ZERO, Vec3::X), f32::INFINITY).is_none());
 }
 
 /// Indexed UV sphere of radius `r` (shared vertices are bit-identical).
@@ -352,6 +449,8 @@ fn grid_cube(n: i32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 fn assert_watertight(pos: &[Vec3], idx: &[[u32; 3]], origins: &[Vec3], rng: &mut Rng) {
     let tris: Vec<[Vec3; 3]> = idx.iter().map(|t| t.map(|i| pos[i as usize])).collect();
     let bvh = Bvh::build(&tris);
+    // Both layouts of the indexed build give the soup's answers bit for bit.
+    let layouts = [LeafLayout::Vertices, LeafLayout::Indexed].map(|l| Bvh::build_indexed(pos, idx, l));
     let mut targets: Vec<Vec3> = pos.to_vec();
     for t in &tris {
         for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
@@ -372,8 +471,13 @@ fn assert_watertight(pos: &[Vec3], idx: &[[u32; 3]], origins: &[Vec3], rng: &mut
         dirs.extend((0..2000).map(|_| rng.dir()));
         for d in dirs {
             let r = Ray::new(o, d);
-            assert!(bvh.intersect(&r, f32::INFINITY).is_some(), "leak: o = {o}, d = {d}");
+            let hit = bvh.intersect(&r, f32::INFINITY);
+            assert!(hit.is_some(), "leak: o = {o}, d = {d}");
             assert!(bvh.occluded(&r, f32::INFINITY), "occlusion leak: o = {o}, d = {d}");
+            for other in &layouts {
+                assert_eq!(hit_bits(other.intersect(&r, f32::INFINITY)), hit_bits(hit), "{:?}", other.layout());
+                assert!(other.occluded(&r, f32::INFINITY));
+            }
             count += 1;
         }
     }
@@ -414,15 +518,24 @@ fn portable_and_v3_traversal_agree_bit_for_bit() {
     let mut rng = Rng(11);
     let tris = soup(&mut rng, 5_000, 10.0, 0.8);
     let bvh = Bvh::build(&tris);
-    let bits = |h: Option<Hit>| h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()));
+    let bits = hit_bits;
+    let (pos, idx) = random_mesh(&mut rng, 5_000);
+    let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
     for k in 0..4000 {
         let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
         let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
         #[allow(unsafe_code)]
         // SAFETY: `v3_enabled` holds (checked above).
         let (v3_hit, v3_any) = unsafe { (bvh.intersect_v3(&r, t_max), bvh.occluded_v3(&r, t_max)) };
-        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false>(&r, t_max)), "ray {k}");
-        assert_eq!(v3_any, bvh.occluded_isa::<false>(&r, t_max), "ray {k}");
+        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false, false>(&r, t_max)), "ray {k}");
+        assert_eq!(v3_any, bvh.occluded_isa::<false, false>(&r, t_max), "ray {k}");
         assert_eq!(bits(bvh.intersect(&r, t_max)), bits(v3_hit), "ray {k}: the public query runs the v3 copy");
+        #[allow(unsafe_code)]
+        // SAFETY: as above.
+        let (v3_hit, v3_any) =
+            unsafe { (compact.intersect_v3_indexed(&r, t_max), compact.occluded_v3_indexed(&r, t_max)) };
+        assert_eq!(bits(v3_hit), bits(compact.intersect_isa::<false, true>(&r, t_max)), "indexed ray {k}");
+        assert_eq!(v3_any, compact.occluded_isa::<false, true>(&r, t_max), "indexed ray {k}");
+        assert_eq!(bits(compact.intersect(&r, t_max)), bits(v3_hit), "indexed ray {k}");
     }
 }

@@ -9,6 +9,10 @@
 //! pass ([`WatertightRay::hit_lane`]). The SIMD pass performs exactly the
 //! scalar test's `f32` operations, so the answers are bit-identical to
 //! testing every triangle with the scalar test.
+//!
+//! Two block types: [`TriBlock`] copies the vertices (the fast layout);
+//! [`IndexBlock`] keeps vertex indices into the BVH's shared positions and
+//! gathers them per test (the compact layout).
 
 use super::pages::PageVec;
 use crate::geometry::intersect::{Sheared4, WatertightRay};
@@ -50,26 +54,103 @@ impl TriBlock {
     }
 }
 
+/// Up to four triangles of an indexed mesh: the vertex indices of each lane
+/// instead of its vertices (the compact layout, [`super::LeafLayout::Indexed`]),
+/// one 64-byte cache line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct IndexBlock {
+    /// `vi[k][j]`: index of vertex `k` of lane `j` in the BVH's positions.
+    pub vi: [[u32; 4]; 3],
+    /// The caller's triangle index of each lane.
+    pub prim: [u32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<IndexBlock>() == 64);
+
+impl IndexBlock {
+    /// Unused lanes name vertex 0, which exists in any BVH with a block;
+    /// callers mask them out by the leaf's lanes.
+    const EMPTY: IndexBlock = IndexBlock { vi: [[0; 4]; 3], prim: [0; 4] };
+
+    /// Stores the triangle of vertex indices `t` (the caller's index `prim`)
+    /// in lane `j`.
+    fn set(&mut self, j: usize, t: [u32; 3], prim: u32) {
+        for (k, &i) in t.iter().enumerate() {
+            self.vi[k][j] = i;
+        }
+        self.prim[j] = prim;
+    }
+
+    /// The block's vertices in the layout of [`TriBlock::v`], gathered from
+    /// `positions` (`w` lanes ignored): four loads and a 4×4 transpose per
+    /// vertex slot.
+    #[inline(always)]
+    pub fn vertices(&self, positions: &[Vec4]) -> [[Vec4; 3]; 3] {
+        let slot = |k: usize| {
+            let p = self.vi[k].map(|i| positions[i as usize]);
+            let m = glam::Mat4::from_cols(p[0], p[1], p[2], p[3]).transpose();
+            [m.x_axis, m.y_axis, m.z_axis]
+        };
+        [slot(0), slot(1), slot(2)]
+    }
+}
+
+/// A leaf block type the [`Packer`] fills.
+pub(crate) trait Block: Copy {
+    /// A block with no lane in use.
+    const EMPTY: Self;
+}
+
+impl Block for TriBlock {
+    const EMPTY: TriBlock = TriBlock::EMPTY;
+}
+
+impl Block for IndexBlock {
+    const EMPTY: IndexBlock = IndexBlock::EMPTY;
+}
+
+/// Lane writer for [`TriBlock`]s over a triangle soup: stores triangle
+/// `prim` in lane `j` of a block.
+pub(crate) fn soup_lanes(triangles: &[[Vec3; 3]]) -> impl Fn(&mut TriBlock, usize, u32) + '_ {
+    move |b, j, prim| b.set(j, &triangles[prim as usize], prim)
+}
+
+/// Lane writer for [`TriBlock`]s over an indexed mesh (indices checked by the
+/// build).
+pub(crate) fn mesh_lanes<'a>(
+    positions: &'a [Vec3],
+    indices: &'a [[u32; 3]],
+) -> impl Fn(&mut TriBlock, usize, u32) + 'a {
+    move |b, j, prim| b.set(j, &indices[prim as usize].map(|i| positions[i as usize]), prim)
+}
+
+/// Lane writer for [`IndexBlock`]s (vertex indices).
+pub(crate) fn index_lanes(indices: &[[u32; 3]]) -> impl Fn(&mut IndexBlock, usize, u32) + '_ {
+    move |b, j, prim| b.set(j, indices[prim as usize], prim)
+}
+
 /// Packs leaves of one to four triangles into blocks, several small leaves
 /// sharing one block (a leaf takes consecutive lanes of one block).
 ///
 /// Best fit among the most recent open block of each free-lane count, so
 /// leaves placed one after the other (siblings) mostly share blocks.
-pub(crate) struct Packer<'a> {
-    triangles: &'a [[Vec3; 3]],
+pub(crate) struct Packer<'a, B: Block, S: Fn(&mut B, usize, u32)> {
+    /// Writes triangle `prim` into lane `j` of a block.
+    set: S,
     prims: &'a [u32],
-    blocks: PageVec<TriBlock>,
+    blocks: PageVec<B>,
     /// `open[f]`: a block with `f` free lanes (the last ones).
     open: [Option<u32>; 4],
 }
 
-impl<'a> Packer<'a> {
-    /// Packer over the caller's `triangles`, with leaf slots mapped to them
-    /// by `prims`; `capacity` bounds the block count (an upper bound costs
-    /// only address space: the blocks are in huge pages when many, see
-    /// [`super::pages`]).
-    pub fn new(triangles: &'a [[Vec3; 3]], prims: &'a [u32], capacity: usize) -> Packer<'a> {
-        Packer { triangles, prims, blocks: PageVec::with_capacity(capacity), open: [None; 4] }
+impl<'a, B: Block, S: Fn(&mut B, usize, u32)> Packer<'a, B, S> {
+    /// Packer writing lanes with `set`, with leaf slots mapped to the
+    /// caller's triangles by `prims`; `capacity` bounds the block count (an
+    /// upper bound costs only address space: the blocks are in huge pages
+    /// when many, see [`super::pages`]).
+    pub fn new(set: S, prims: &'a [u32], capacity: usize) -> Packer<'a, B, S> {
+        Packer { set, prims, blocks: PageVec::with_capacity(capacity), open: [None; 4] }
     }
 
     /// Places the leaf of slots `first..first + count` (`1 <= count <= 4`);
@@ -78,14 +159,13 @@ impl<'a> Packer<'a> {
         debug_assert!((1..=4).contains(&count));
         let found = (count..4).find_map(|f| self.open[f].take().map(|b| (b, f)));
         let (b, free) = found.unwrap_or_else(|| {
-            self.blocks.push(TriBlock::EMPTY);
+            self.blocks.push(B::EMPTY);
             ((self.blocks.len() - 1) as u32, 4)
         });
         let lane0 = 4 - free;
         let block = &mut self.blocks[b as usize];
         for j in 0..count {
-            let prim = self.prims[first as usize + j];
-            block.set(lane0 + j, &self.triangles[prim as usize], prim);
+            (self.set)(block, lane0 + j, self.prims[first as usize + j]);
         }
         if free > count {
             self.open[free - count] = Some(b);
@@ -94,7 +174,7 @@ impl<'a> Packer<'a> {
     }
 
     /// The blocks.
-    pub fn finish(mut self) -> PageVec<TriBlock> {
+    pub fn finish(mut self) -> PageVec<B> {
         self.blocks.shrink_to_fit();
         self.blocks
     }
