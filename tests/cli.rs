@@ -39,6 +39,24 @@ fn renders_builtin_cornell_box_to_exr_and_png() {
 }
 
 #[test]
+fn indexed_bvh_leaves_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = |layout: &'static str, out: &'static str| {
+        ["render", "--resolution", "24x24", "--spp", "2", "-q", "--bvh", layout, "-o", out]
+    };
+    let (code, _, err) = eclat(&args("indexed", "i.pfm"), dir.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("indexed leaves") && err.contains("BVH"), "summary line: {err}");
+    let (code, _, err) = eclat(&args("vertices", "v.pfm"), dir.path());
+    assert_eq!(code, 0, "{err}");
+    let read = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+    assert!(read("i.pfm") == read("v.pfm"), "the same image in both layouts");
+    let (code, _, err) = eclat(&args("octree", "o.pfm"), dir.path());
+    assert_eq!(code, 2, "bad --bvh value is a usage error: {err}");
+    assert!(err.contains("vertices") && err.contains("indexed"), "names the choices: {err}");
+}
+
+#[test]
 fn renders_a_scene_file_with_overrides_and_layers() {
     let dir = tempfile::tempdir().unwrap();
     let f = write(dir.path(), "mini.pbrt", MINI);

@@ -129,3 +129,26 @@ fn example_scene_loads_cleanly() {
     let world = eclat::integrator::World::new(&s);
     assert_eq!(world.lights.len(), 2, "sphere and disk lights");
 }
+
+/// Indexed BVH leaves (`--bvh indexed`) give the very same image as the
+/// default layout, on a scene with several meshes, instances and a cut-out
+/// (alpha) mesh, and hold less memory.
+#[test]
+fn indexed_leaves_render_the_same_image() {
+    use eclat::accel::LeafLayout;
+    let scene = load(&format!(
+        "{}Shape \"trianglemesh\" \"point3 P\" [-2 -1 0.5 2 -1 0.5 0 -1 2.5] \"float alpha\" 0.5\n",
+        instanced()
+    ));
+    let run = |layout| {
+        let opts = RenderOptions { leaf_layout: layout, ..RenderOptions::full(&scene) };
+        let (film, stats) = render(&scene, &opts, &NoProgress);
+        (film.resolve(), stats.accel_bytes)
+    };
+    let ((a, bytes_a), (b, bytes_b)) = (run(LeafLayout::Vertices), run(LeafLayout::Indexed));
+    assert!(a.data == b.data, "the leaf layout must not change the image");
+    assert!(bytes_a > 0 && bytes_b > 0);
+    // Even on these few triangles the indexed blocks (64 bytes instead of
+    // 160) outweigh the copy of the vertices (16 bytes each).
+    assert!(bytes_b < bytes_a, "{bytes_b} bytes against {bytes_a}");
+}

@@ -3,6 +3,7 @@
 use super::progress::Bar;
 use super::Failure;
 use clap::{Args, ValueEnum};
+use eclat::accel::LeafLayout;
 use eclat::film::{self, PartialMeta, PixelBounds};
 use eclat::image;
 use eclat::render::{self, RenderOptions};
@@ -28,6 +29,15 @@ pub enum SamplerArg {
     Sobol,
     /// Independent uniform random numbers.
     Independent,
+}
+
+/// `--bvh`: leaf layout of the triangle BVHs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BvhArg {
+    /// Vertices copied into the leaves (fastest).
+    Vertices,
+    /// Vertex indices into one copy of the meshes' vertices (about 25 bytes per triangle less).
+    Indexed,
 }
 
 /// Arguments of `eclat render`.
@@ -71,6 +81,9 @@ pub struct RenderArgs {
     /// Also write the Neumann-series terms Le, R Le, …, R^K Le (K = this value; the last layer holds all deeper terms) as EXR layers R0..RK.
     #[arg(long, value_name = "K")]
     pub neumann: Option<u32>,
+    /// Leaf layout of the triangle BVHs: `vertices` (fastest) or `indexed` (vertex indices into the meshes: less memory, slower ray queries, the same image).
+    #[arg(long, value_enum, default_value_t = BvhArg::Vertices)]
+    pub bvh: BvhArg,
     /// Do not write the PNG preview beside an EXR.
     #[arg(long)]
     pub no_png: bool,
@@ -179,6 +192,10 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         options.samples = s0..s1;
     }
     options.neumann_layers = a.neumann.map(|k| k + 1).unwrap_or(0);
+    options.leaf_layout = match a.bvh {
+        BvhArg::Vertices => LeafLayout::Vertices,
+        BvhArg::Indexed => LeafLayout::Indexed,
+    };
     let output = a.output.clone().unwrap_or_else(|| PathBuf::from(&scene.film.filename));
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if !matches!(ext.as_str(), "exr" | "png" | "pfm") {
@@ -211,7 +228,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         write_outputs(&film, &output, a.exposure, !a.no_png).map_err(write_err)?;
     }
     eprintln!(
-        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}) -> {}",
+        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}; BVH {}{}) -> {}",
         bounds.width(),
         bounds.height(),
         options.samples.len(),
@@ -225,9 +242,20 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         stats.rays_per_second() / 1e6,
         stats.rays,
         stats.isa.name(),
+        human_bytes(stats.accel_bytes),
+        if a.bvh == BvhArg::Indexed { ", indexed leaves" } else { "" },
         output.display()
     );
     Ok(())
+}
+
+/// `n` bytes as B, KB or MB (decimal).
+fn human_bytes(n: usize) -> String {
+    match n {
+        0..1_000 => format!("{n} B"),
+        1_000..1_000_000 => format!("{:.1} KB", n as f64 / 1e3),
+        _ => format!("{:.1} MB", n as f64 / 1e6),
+    }
 }
 
 /// Writes a resolved film to `output` (by extension) with its layers, plus a

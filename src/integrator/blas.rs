@@ -9,8 +9,9 @@
 //!   world boxes, whose leaves run the quadric test (and the alpha test for
 //!   non-opaque ones).
 
-use crate::accel::{BoxBvh, Bvh};
+use crate::accel::{BoxBvh, Bvh, LeafLayout};
 use crate::geometry::{Aabb, Quadric, QuadricHit, Ray};
+use crate::math::Vec3;
 use crate::scene::{Shape, Surface};
 
 /// A candidate hit inside one [`Blas`] (coordinates of that BLAS's space).
@@ -41,6 +42,13 @@ pub(super) enum PrimHit {
 pub(super) trait AlphaTest: Fn(&PrimHit, &Ray) -> bool {}
 impl<F: Fn(&PrimHit, &Ray) -> bool> AlphaTest for F {}
 
+/// The triangles of several shapes joined into one indexed mesh.
+#[derive(Default)]
+struct Mesh {
+    positions: Vec<Vec3>,
+    indices: Vec<[u32; 3]>,
+}
+
 /// Acceleration structures over one set of shapes.
 #[derive(Clone, Debug)]
 pub(super) struct Blas {
@@ -53,28 +61,34 @@ pub(super) struct Blas {
 }
 
 impl Blas {
-    /// Builds over `shapes` (global shape id, shape). Shapes with `alpha <= 0`
-    /// still go in (the alpha test skips them), as pbrt does.
-    pub fn new<'s>(shapes: impl Iterator<Item = (u32, &'s Shape)>) -> Blas {
-        let (mut tris, mut tri_map, mut cut, mut cut_map) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    /// Builds over `shapes` (global shape id, shape), the triangle BVHs'
+    /// leaves in `layout`. Shapes with `alpha <= 0` still go in (the alpha
+    /// test skips them), as pbrt does.
+    pub fn new<'s>(shapes: impl Iterator<Item = (u32, &'s Shape)>, layout: LeafLayout) -> Blas {
+        let (mut tris, mut tri_map, mut cut, mut cut_map) = (Mesh::default(), Vec::new(), Mesh::default(), Vec::new());
         let mut quads = Vec::new();
         for (id, shape) in shapes {
             match &shape.surface {
                 Surface::Analytic(q) => quads.push((id, **q, shape.is_opaque())),
                 Surface::Mesh => {
                     let (t, m) = if shape.is_opaque() { (&mut tris, &mut tri_map) } else { (&mut cut, &mut cut_map) };
-                    for ti in 0..shape.mesh.len() {
-                        t.push(shape.mesh.triangle(ti));
-                        m.push((id, ti as u32));
-                    }
+                    let base = t.positions.len() as u32;
+                    t.positions.extend_from_slice(&shape.mesh.positions);
+                    // Indices past the shape's own vertices (malformed input)
+                    // stay out of range of the joined mesh too: the BVH skips
+                    // them.
+                    t.indices.extend(shape.mesh.indices.iter().map(|tri| {
+                        tri.map(|i| if (i as usize) < shape.mesh.positions.len() { base + i } else { u32::MAX })
+                    }));
+                    m.extend((0..shape.mesh.len() as u32).map(|ti| (id, ti)));
                 }
             }
         }
         let boxes: Vec<Aabb> = quads.iter().map(|(_, q, _)| q.world_bounds()).collect();
         Blas {
-            tris: Bvh::build(&tris),
+            tris: Bvh::build_indexed(&tris.positions, &tris.indices, layout),
             tri_map,
-            cut: Bvh::build(&cut),
+            cut: Bvh::build_indexed(&cut.positions, &cut.indices, layout),
             cut_map,
             analytic: BoxBvh::build(&boxes),
             quads,

@@ -10,7 +10,7 @@
 //! parameter `t` is unchanged by the affine map, so hits compare directly).
 
 use super::blas::{Blas, PrimHit};
-use crate::accel::BoxBvh;
+use crate::accel::{BoxBvh, LeafLayout};
 use crate::geometry::{Aabb, Ray};
 use crate::light::LightSet;
 use crate::material::{choose_mix, Bsdf, Material};
@@ -110,15 +110,23 @@ pub fn alpha_hash(ray: &Ray) -> f32 {
 }
 
 impl<'a> World<'a> {
-    /// Builds the acceleration structures and light set for `scene`.
+    /// Builds the acceleration structures and light set for `scene`, the
+    /// triangle BVHs' leaves in the default [`LeafLayout::Vertices`].
     pub fn new(scene: &'a Scene) -> World<'a> {
+        World::with_layout(scene, LeafLayout::Vertices)
+    }
+
+    /// [`World::new`] with the triangle BVHs' leaves in `layout`
+    /// ([`LeafLayout::Indexed`]: less memory, slower ray queries; the same
+    /// hits either way).
+    pub fn with_layout(scene: &'a Scene, layout: LeafLayout) -> World<'a> {
         let mut shapes: Vec<&Shape> = scene.shapes.iter().collect();
-        let top = Blas::new(scene.shapes.iter().enumerate().map(|(i, s)| (i as u32, s)));
+        let top = Blas::new(scene.shapes.iter().enumerate().map(|(i, s)| (i as u32, s)), layout);
         let mut objects = Vec::with_capacity(scene.objects.len());
         for obj in &scene.objects {
             let first = shapes.len() as u32;
             shapes.extend(obj.shapes.iter());
-            objects.push(Blas::new(obj.shapes.iter().enumerate().map(|(k, s)| (first + k as u32, s))));
+            objects.push(Blas::new(obj.shapes.iter().enumerate().map(|(k, s)| (first + k as u32, s)), layout));
         }
         let mut placements = Vec::new();
         let mut boxes = Vec::new();

@@ -26,6 +26,9 @@ pub struct RenderOptions {
     /// Number of Neumann-series layers (`R0 = Le`, `R1 = R Le`, …); the last
     /// one collects all deeper terms. 0 = no layers.
     pub neumann_layers: u32,
+    /// Leaf layout of the triangle BVHs [`render`] builds: the vertices
+    /// (fastest) or indices into the meshes' vertices (less memory).
+    pub leaf_layout: crate::accel::LeafLayout,
 }
 
 impl RenderOptions {
@@ -36,6 +39,7 @@ impl RenderOptions {
             samples: 0..scene.sampler.spp,
             bounds: PixelBounds::from_crop_window(full, scene.film.crop_window),
             neumann_layers: 0,
+            leaf_layout: crate::accel::LeafLayout::Vertices,
         }
     }
 }
@@ -53,6 +57,9 @@ pub struct RenderStats {
     pub rays: u64,
     /// Instruction set the sampling loop ran with.
     pub isa: Isa,
+    /// Bytes of the acceleration structures (set by [`render`], which builds
+    /// them; 0 from [`render_world`]).
+    pub accel_bytes: usize,
 }
 
 impl RenderStats {
@@ -86,10 +93,11 @@ pub fn neumann_layer_names(n: u32) -> Vec<String> {
 /// Renders `scene` into a new film. Runs on the current rayon pool.
 pub fn render(scene: &Scene, options: &RenderOptions, progress: &dyn Progress) -> (Film, RenderStats) {
     let t0 = Instant::now();
-    let world = World::new(scene);
+    let world = World::with_layout(scene, options.leaf_layout);
     let build_time = t0.elapsed();
     let (film, mut stats) = render_world(&world, options, progress);
     stats.build_time = build_time;
+    stats.accel_bytes = world.accel_memory_bytes();
     (film, stats)
 }
 
@@ -148,7 +156,17 @@ pub fn render_world_isa(
         splats.fold_into(&mut film, pixels / samples.max(1) as f64);
     }
     let render_time = t0.elapsed();
-    (film, RenderStats { render_time, build_time: Duration::ZERO, samples, rays: rays.load(Ordering::Relaxed), isa })
+    (
+        film,
+        RenderStats {
+            render_time,
+            build_time: Duration::ZERO,
+            samples,
+            rays: rays.load(Ordering::Relaxed),
+            isa,
+            accel_bytes: 0,
+        },
+    )
 }
 
 /// What every row of one render shares.
