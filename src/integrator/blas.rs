@@ -49,13 +49,83 @@ struct Mesh {
     indices: Vec<[u32; 3]>,
 }
 
+/// From a triangle BVH's `prim` (an index into the joined mesh) to the shape
+/// and its own triangle.
+///
+/// Large sets search the first joined index of each shape by bisection: 8
+/// bytes per shape instead of 8 per triangle, and the few starts stay in
+/// cache where a table's entry is a cache miss. Small sets (below
+/// [`PrimMap::TABLE_BELOW`] triangles, a table of at most 512 KiB) keep the
+/// table, one load per hit (the bisection cost 30 instructions per hit, 2 %
+/// of the Cornell box's render, on its eight shapes).
+#[derive(Clone, Debug)]
+pub(super) enum PrimMap {
+    /// `(shape, triangle)` of every joined triangle.
+    Table(Vec<(u32, u32)>),
+    /// First joined triangle of each shape with triangles (ascending), and
+    /// the global shape id of each.
+    Starts(Vec<u32>, Vec<u32>),
+}
+
+impl PrimMap {
+    /// Sets of at least this many triangles use [`PrimMap::Starts`].
+    pub const TABLE_BELOW: usize = 1 << 16;
+
+    /// The map for shapes `(global id, first joined triangle, triangles)`
+    /// in joined order, `n` triangles in all.
+    fn new(shapes: &[(u32, u32, u32)], n: usize) -> PrimMap {
+        if n < Self::TABLE_BELOW {
+            Self::table(shapes)
+        } else {
+            Self::starts(shapes)
+        }
+    }
+
+    /// [`PrimMap::Table`] for `shapes` (as in [`PrimMap::new`]).
+    fn table(shapes: &[(u32, u32, u32)]) -> PrimMap {
+        PrimMap::Table(shapes.iter().flat_map(|&(id, _, len)| (0..len).map(move |t| (id, t))).collect())
+    }
+
+    /// [`PrimMap::Starts`] for `shapes` (as in [`PrimMap::new`]).
+    fn starts(shapes: &[(u32, u32, u32)]) -> PrimMap {
+        PrimMap::Starts(shapes.iter().map(|s| s.1).collect(), shapes.iter().map(|s| s.0).collect())
+    }
+
+    /// `(shape, triangle)` of joined triangle `prim`.
+    #[inline(always)]
+    pub fn get(&self, prim: u32) -> (u32, u32) {
+        match self {
+            PrimMap::Table(t) => t[prim as usize],
+            PrimMap::Starts(s, ids) => {
+                // Branch-free bisection for the last start `<= prim` (the
+                // first start is 0, so there is one).
+                let (mut base, mut len) = (0, s.len());
+                while len > 1 {
+                    let half = len / 2;
+                    base = if s[base + half] <= prim { base + half } else { base };
+                    len -= half;
+                }
+                (ids[base], prim - s[base])
+            }
+        }
+    }
+
+    /// Bytes held.
+    fn memory_bytes(&self) -> usize {
+        match self {
+            PrimMap::Table(t) => t.len() * 8,
+            PrimMap::Starts(s, ids) => (s.len() + ids.len()) * 4,
+        }
+    }
+}
+
 /// Acceleration structures over one set of shapes.
 #[derive(Clone, Debug)]
 pub(super) struct Blas {
     tris: Bvh,
-    tri_map: Vec<(u32, u32)>,
+    tri_map: PrimMap,
     cut: Bvh,
-    cut_map: Vec<(u32, u32)>,
+    cut_map: PrimMap,
     analytic: BoxBvh,
     quads: Vec<(u32, Quadric, bool)>,
 }
@@ -72,6 +142,10 @@ impl Blas {
                 Surface::Analytic(q) => quads.push((id, **q, shape.is_opaque())),
                 Surface::Mesh => {
                     let (t, m) = if shape.is_opaque() { (&mut tris, &mut tri_map) } else { (&mut cut, &mut cut_map) };
+                    if shape.mesh.is_empty() {
+                        continue;
+                    }
+                    m.push((id, t.indices.len() as u32, shape.mesh.len() as u32));
                     let base = t.positions.len() as u32;
                     t.positions.extend_from_slice(&shape.mesh.positions);
                     // Indices past the shape's own vertices (malformed input)
@@ -80,16 +154,15 @@ impl Blas {
                     t.indices.extend(shape.mesh.indices.iter().map(|tri| {
                         tri.map(|i| if (i as usize) < shape.mesh.positions.len() { base + i } else { u32::MAX })
                     }));
-                    m.extend((0..shape.mesh.len() as u32).map(|ti| (id, ti)));
                 }
             }
         }
         let boxes: Vec<Aabb> = quads.iter().map(|(_, q, _)| q.world_bounds()).collect();
         Blas {
             tris: Bvh::build_indexed(&tris.positions, &tris.indices, layout),
-            tri_map,
+            tri_map: PrimMap::new(&tri_map, tris.indices.len()),
             cut: Bvh::build_indexed(&cut.positions, &cut.indices, layout),
-            cut_map,
+            cut_map: PrimMap::new(&cut_map, cut.indices.len()),
             analytic: BoxBvh::build(&boxes),
             quads,
         }
@@ -101,9 +174,10 @@ impl Blas {
         self.cut.is_empty() && self.analytic.is_empty()
     }
 
-    /// The opaque-triangle BVH and, per BVH triangle, `(shape, triangle)`.
+    /// The opaque-triangle BVH and the map from its triangles to `(shape,
+    /// triangle)`.
     #[inline]
-    pub fn opaque_triangles(&self) -> (&Bvh, &[(u32, u32)]) {
+    pub fn opaque_triangles(&self) -> (&Bvh, &PrimMap) {
         (&self.tris, &self.tri_map)
     }
 
@@ -117,12 +191,13 @@ impl Blas {
         self.tris.is_empty() && self.cut.is_empty() && self.analytic.is_empty()
     }
 
-    /// Bytes held by the acceleration structures and index maps.
+    /// Bytes held by the acceleration structures and the maps to shapes.
     pub fn memory_bytes(&self) -> usize {
         self.tris.memory_bytes()
             + self.cut.memory_bytes()
             + self.analytic.memory_bytes()
-            + (self.tri_map.len() + self.cut_map.len()) * 8
+            + self.tri_map.memory_bytes()
+            + self.cut_map.memory_bytes()
             + self.quads.len() * std::mem::size_of::<(u32, Quadric, bool)>()
     }
 
@@ -130,14 +205,14 @@ impl Blas {
     #[inline]
     pub fn closest(&self, ray: &Ray, t_max: f32, alpha: &impl AlphaTest) -> Option<(f32, PrimHit)> {
         let mut best = self.tris.intersect(ray, t_max).map(|h| {
-            let (shape, tri) = self.tri_map[h.prim as usize];
+            let (shape, tri) = self.tri_map.get(h.prim);
             (h.t, PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 })
         });
         let mut t = best.map_or(t_max, |b| b.0);
         if !self.cut.is_empty() {
             let map = &self.cut_map;
             let tri_hit = |h: &crate::accel::Hit| {
-                let (shape, tri) = map[h.prim as usize];
+                let (shape, tri) = map.get(h.prim);
                 PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }
             };
             if let Some(h) = self.cut.intersect_filtered(ray, t, |h| alpha(&tri_hit(h), ray)) {
@@ -170,7 +245,7 @@ impl Blas {
         if !self.cut.is_empty() {
             let map = &self.cut_map;
             let hit = self.cut.occluded_filtered(ray, t_max, |h| {
-                let (shape, tri) = map[h.prim as usize];
+                let (shape, tri) = map.get(h.prim);
                 alpha(&PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }, ray)
             });
             if hit {
@@ -186,5 +261,34 @@ impl Blas {
                     q.intersect_where(ray, t_max, |h| alpha(&PrimHit::Quad { shape: *shape, hit: *h }, ray)).is_some()
                 }
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PrimMap;
+
+    #[test]
+    fn prim_map_bisection_matches_the_table() {
+        // Shapes (global id, first joined triangle, triangles): ids need not
+        // be consecutive (analytic and empty shapes are skipped), sizes 1 up.
+        let mut shapes = Vec::new();
+        let mut first = 0;
+        for (k, len) in [1u32, 7, 1, 1, 300, 2, 65, 1, 1000, 3, 1].into_iter().enumerate() {
+            shapes.push((3 * k as u32 + 1, first, len));
+            first += len;
+        }
+        for n in 1..=shapes.len() {
+            let (table, starts) = (PrimMap::table(&shapes[..n]), PrimMap::starts(&shapes[..n]));
+            let total: u32 = shapes[..n].iter().map(|s| s.2).sum();
+            for prim in 0..total {
+                assert_eq!(starts.get(prim), table.get(prim), "{n} shapes, prim {prim}");
+            }
+            assert!(starts.memory_bytes() == 8 * n && table.memory_bytes() == 8 * total as usize);
+        }
+        // The table maps every triangle to its own shape and index.
+        assert_eq!(PrimMap::table(&shapes).get(9), (10, 0));
+        assert!(matches!(PrimMap::new(&shapes, 5), PrimMap::Table(_)));
+        assert!(matches!(PrimMap::new(&shapes, PrimMap::TABLE_BELOW), PrimMap::Starts(..)));
     }
 }

@@ -258,7 +258,7 @@ impl<'a> World<'a> {
         if self.triangles_only {
             let (bvh, map) = self.top.opaque_triangles();
             let h = bvh.intersect(ray, t_max)?;
-            let (shape, tri) = map[h.prim as usize];
+            let (shape, tri) = map.get(h.prim);
             return Some(self.world_triangle_hit(h.t, shape, tri, h.b1, h.b2, h.prim));
         }
         self.intersect_general(ray, t_max)
