@@ -16,7 +16,11 @@
 //!   [`Bvh::intersect`] and [`Bvh::occluded`] run a copy of the traversal
 //!   compiled for it) whose leaves are lanes of blocks of four
 //!   triangles in SIMD layout (`tri4.rs`; small leaves share a block, and
-//!   each lane keeps the caller's triangle index).
+//!   each lane keeps the caller's triangle index). Two leaf layouts
+//!   ([`LeafLayout`]): the vertices copied into the blocks (default), or
+//!   their indices into one copy of an indexed mesh's positions
+//!   ([`Bvh::build_indexed`]; less memory, a gather per leaf test, the same
+//!   hits).
 //! * **Traversal**: iterative with a fixed, uninitialised stack on the
 //!   machine stack, deep enough for any tree the builder makes (no
 //!   allocation, no initialisation per query); in closest-hit queries a
