@@ -421,9 +421,9 @@ impl Bvh {
     /// The same tree, and bit for bit the same hits, as [`Bvh::build`] over
     /// the mesh's triangle soup, in either layout.
     ///
-    /// [`LeafLayout::Indexed`] keeps one copy of `positions` in the BVH
-    /// (16 bytes per vertex) and the leaves' vertex indices instead of
-    /// their vertices. Triangles with an index out of range or a non-finite
+    /// [`LeafLayout::Indexed`] keeps one copy of the vertices the triangles
+    /// use (16 bytes per vertex, renumbered in leaf order) and the leaves'
+    /// vertex indices instead of their vertices. Triangles with an index out of range or a non-finite
     /// vertex are skipped.
     ///
     /// # Panics
@@ -444,12 +444,8 @@ impl Bvh {
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
             LeafLayout::Indexed => {
-                let (wide, root_leaf, iblocks) = pack(&nodes, &prims, tri4::index_lanes(indices));
-                let positions = if prims.is_empty() {
-                    PageVec::with_capacity(0)
-                } else {
-                    PageVec::from_vec(positions.iter().map(|p| p.extend(0.0)).collect())
-                };
+                let (wide, root_leaf, mut iblocks) = pack(&nodes, &prims, tri4::index_lanes(indices));
+                let positions = tri4::renumber_vertices(&mut iblocks, positions);
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }
         };

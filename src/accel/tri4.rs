@@ -96,6 +96,29 @@ impl IndexBlock {
     }
 }
 
+/// The vertices `blocks` use, copied from `positions` in the order the
+/// blocks first name them (lane by lane, block by block), with the blocks'
+/// indices renumbered to match: neighbouring leaves' vertices then share
+/// cache lines, where the mesh's own order (rows of a grid, say) spreads a
+/// leaf's vertices over several. Vertices no triangle uses are dropped.
+pub(crate) fn renumber_vertices(blocks: &mut [IndexBlock], positions: &[Vec3]) -> PageVec<Vec4> {
+    let mut new_index = vec![u32::MAX; if blocks.is_empty() { 0 } else { positions.len() }];
+    let mut out = Vec::new();
+    for b in blocks.iter_mut() {
+        for j in 0..4 {
+            for k in 0..3 {
+                let v = b.vi[k][j] as usize;
+                if new_index[v] == u32::MAX {
+                    new_index[v] = out.len() as u32;
+                    out.push(positions[v].extend(0.0));
+                }
+                b.vi[k][j] = new_index[v];
+            }
+        }
+    }
+    PageVec::from_vec(out)
+}
+
 /// A leaf block type the [`Packer`] fills.
 pub(crate) trait Block: Copy {
     /// A block with no lane in use.
