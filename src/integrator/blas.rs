@@ -42,11 +42,31 @@ pub(super) enum PrimHit {
 pub(super) trait AlphaTest: Fn(&PrimHit, &Ray) -> bool {}
 impl<F: Fn(&PrimHit, &Ray) -> bool> AlphaTest for F {}
 
-/// The triangles of several shapes joined into one indexed mesh.
-#[derive(Default)]
-struct Mesh {
-    positions: Vec<Vec3>,
-    indices: Vec<[u32; 3]>,
+/// The triangle BVH over mesh `shapes` (global id, shape; none empty), its
+/// leaves in `layout`, and its map to the shapes. One shape is built from
+/// its own arrays; several are joined into one indexed mesh first (a
+/// temporary 12 bytes per vertex and per triangle).
+fn triangle_bvh(shapes: &[(u32, &Shape)], layout: LeafLayout) -> (Bvh, PrimMap) {
+    let mut spans = Vec::with_capacity(shapes.len());
+    let mut first = 0;
+    for &(id, shape) in shapes {
+        spans.push((id, first, shape.mesh.len() as u32));
+        first += shape.mesh.len() as u32;
+    }
+    let map = PrimMap::new(&spans, first as usize);
+    if let [(_, shape)] = shapes {
+        return (Bvh::build_indexed(&shape.mesh.positions, &shape.mesh.indices, layout), map);
+    }
+    let (mut positions, mut indices) = (Vec::<Vec3>::new(), Vec::with_capacity(first as usize));
+    for &(_, shape) in shapes {
+        let (base, n) = (positions.len() as u32, shape.mesh.positions.len());
+        positions.extend_from_slice(&shape.mesh.positions);
+        // Indices past the shape's own vertices (malformed input) stay out of
+        // range of the joined mesh too: the BVH skips them.
+        indices
+            .extend(shape.mesh.indices.iter().map(|t| t.map(|i| if (i as usize) < n { base + i } else { u32::MAX })));
+    }
+    (Bvh::build_indexed(&positions, &indices, layout), map)
 }
 
 /// From a triangle BVH's `prim` (an index into the joined mesh) to the shape
@@ -135,37 +155,19 @@ impl Blas {
     /// leaves in `layout`. Shapes with `alpha <= 0` still go in (the alpha
     /// test skips them), as pbrt does.
     pub fn new<'s>(shapes: impl Iterator<Item = (u32, &'s Shape)>, layout: LeafLayout) -> Blas {
-        let (mut tris, mut tri_map, mut cut, mut cut_map) = (Mesh::default(), Vec::new(), Mesh::default(), Vec::new());
+        let (mut opaque, mut cut) = (Vec::new(), Vec::new());
         let mut quads = Vec::new();
         for (id, shape) in shapes {
             match &shape.surface {
                 Surface::Analytic(q) => quads.push((id, **q, shape.is_opaque())),
-                Surface::Mesh => {
-                    let (t, m) = if shape.is_opaque() { (&mut tris, &mut tri_map) } else { (&mut cut, &mut cut_map) };
-                    if shape.mesh.is_empty() {
-                        continue;
-                    }
-                    m.push((id, t.indices.len() as u32, shape.mesh.len() as u32));
-                    let base = t.positions.len() as u32;
-                    t.positions.extend_from_slice(&shape.mesh.positions);
-                    // Indices past the shape's own vertices (malformed input)
-                    // stay out of range of the joined mesh too: the BVH skips
-                    // them.
-                    t.indices.extend(shape.mesh.indices.iter().map(|tri| {
-                        tri.map(|i| if (i as usize) < shape.mesh.positions.len() { base + i } else { u32::MAX })
-                    }));
-                }
+                Surface::Mesh if shape.mesh.is_empty() => {}
+                Surface::Mesh => (if shape.is_opaque() { &mut opaque } else { &mut cut }).push((id, shape)),
             }
         }
+        let (tris, tri_map) = triangle_bvh(&opaque, layout);
+        let (cut, cut_map) = triangle_bvh(&cut, layout);
         let boxes: Vec<Aabb> = quads.iter().map(|(_, q, _)| q.world_bounds()).collect();
-        Blas {
-            tris: Bvh::build_indexed(&tris.positions, &tris.indices, layout),
-            tri_map: PrimMap::new(&tri_map, tris.indices.len()),
-            cut: Bvh::build_indexed(&cut.positions, &cut.indices, layout),
-            cut_map: PrimMap::new(&cut_map, cut.indices.len()),
-            analytic: BoxBvh::build(&boxes),
-            quads,
-        }
+        Blas { tris, tri_map, cut, cut_map, analytic: BoxBvh::build(&boxes), quads }
     }
 
     /// True when the BLAS holds opaque triangles only (no alpha, no analytic
