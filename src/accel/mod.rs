@@ -399,21 +399,11 @@ impl Bvh {
     /// With 2^30 triangles or more (indices are stored in float lanes).
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
-        let (nodes, prims, bounds) = build::build(triangles.len(), |i| Some(triangles[i]));
-        #[cfg(test)]
-        let tris = prims.iter().map(|&i| triangles[i as usize]).collect();
+        let triangle = |i: usize| Some(triangles[i]);
+        let (nodes, prims, bounds) = build::build(triangles.len(), triangle);
         let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::soup_lanes(triangles));
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
-        Bvh::assemble(
-            &nodes,
-            prims,
-            bounds,
-            wide,
-            root_leaf,
-            leaves,
-            #[cfg(test)]
-            tris,
-        )
+        Bvh::assemble(&nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
 
     /// Binned-SAH build over the indexed mesh `positions` / `indices`, with
@@ -423,8 +413,8 @@ impl Bvh {
     ///
     /// [`LeafLayout::Indexed`] keeps one copy of the vertices the triangles
     /// use (16 bytes per vertex, renumbered in leaf order) and the leaves'
-    /// vertex indices instead of their vertices. Triangles with an index out of range or a non-finite
-    /// vertex are skipped.
+    /// vertex indices instead of their vertices. Triangles with an index out
+    /// of range or a non-finite vertex are skipped.
     ///
     /// # Panics
     /// With 2^30 triangles or more.
@@ -436,9 +426,7 @@ impl Bvh {
             t.iter().all(|&k| (k as usize) < np).then(|| t.map(|k| positions[k as usize]))
         };
         let (nodes, prims, bounds) = build::build(indices.len(), triangle);
-        #[cfg(test)]
-        let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
-        let leaves = match layout {
+        let packed = match layout {
             LeafLayout::Vertices => {
                 let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::mesh_lanes(positions, indices));
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
@@ -449,29 +437,22 @@ impl Bvh {
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }
         };
-        let (wide, root_leaf, leaves) = leaves;
-        Bvh::assemble(
-            &nodes,
-            prims,
-            bounds,
-            wide,
-            root_leaf,
-            leaves,
-            #[cfg(test)]
-            tris,
-        )
+        Bvh::assemble(&nodes, prims, bounds, packed, triangle)
     }
 
-    /// The BVH from its built parts.
+    /// The BVH from its built parts; `triangle` gives the vertices of an
+    /// input triangle (for the structural tests' copy).
     fn assemble(
         nodes: &[Node],
         prims: Vec<u32>,
         bounds: Aabb,
-        wide: PageVec<wide::WideNode>,
-        root_leaf: Option<LeafRef>,
-        leaves: Leaves,
-        #[cfg(test)] tris: Vec<[Vec3; 3]>,
+        (wide, root_leaf, leaves): (PageVec<wide::WideNode>, Option<LeafRef>, Leaves),
+        triangle: impl Fn(usize) -> Option<[Vec3; 3]>,
     ) -> Bvh {
+        #[cfg(test)]
+        let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
+        #[cfg(not(test))]
+        let _ = triangle;
         Bvh {
             sah: build::sah_cost(nodes),
             binary_nodes: nodes.len(),
