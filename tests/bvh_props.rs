@@ -1,7 +1,8 @@
 //! Property tests of the BVH and of robust ray spawning.
 //!
 //! * `Bvh::intersect` / `Bvh::occluded` agree with brute force over
-//!   `intersect_triangle` on random triangle soups and rays.
+//!   `intersect_triangle` on random triangle soups and rays, and the indexed
+//!   leaves of the same triangles as a mesh give the same hits bit for bit.
 //! * Rays leaving a surface through `offset_ray_origin` never re-hit the
 //!   triangle they start on, also far from the origin (1e4).
 //! * `spawn_ray_to` between the floor and the wall of a 90° corner is never
@@ -9,7 +10,7 @@
 //! * The filtered (alpha) traversal equals brute force over the accepted
 //!   triangles; `BoxBvh` over spheres equals brute force.
 
-use eclat::accel::Bvh;
+use eclat::accel::{Bvh, Hit, LeafLayout};
 use eclat::geometry::{intersect_triangle, offset_ray_origin, spawn_ray_to, Ray};
 use eclat::math::{Mat3, Vec3};
 use proptest::prelude::*;
@@ -110,6 +111,19 @@ proptest! {
     ) {
         let bvh = Bvh::build(&tris);
         prop_assert_eq!(bvh.len(), tris.len());
+        // The soup as an indexed mesh (bit-identical vertices shared: the
+        // duplicated and edge-sharing triangles share vertices).
+        let mut ids = std::collections::HashMap::new();
+        let mut pos = Vec::new();
+        let idx: Vec<[u32; 3]> = tris
+            .iter()
+            .map(|t| t.map(|v| *ids.entry(v.to_array().map(f32::to_bits)).or_insert_with(|| {
+                pos.push(v);
+                (pos.len() - 1) as u32
+            })))
+            .collect();
+        let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
+        let bits = |h: Option<Hit>| h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()));
         for (o, d, t_max) in rays {
             let d = match d {
                 Dir::Free(d) | Dir::Lattice(d) => d,
@@ -120,6 +134,8 @@ proptest! {
             }
             let ray = Ray::new(o, d);
             let got = bvh.intersect(&ray, t_max);
+            prop_assert_eq!(bits(compact.intersect(&ray, t_max)), bits(got));
+            prop_assert_eq!(compact.occluded(&ray, t_max), bvh.occluded(&ray, t_max));
             let want = brute_closest(&tris, &ray, t_max);
             prop_assert_eq!(got.map(|h| h.t), want.map(|w| w.0), "ray {:?} t_max {}", ray, t_max);
             if let (Some(g), Some(w)) = (got, want) {
