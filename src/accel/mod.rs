@@ -225,7 +225,7 @@ pub enum LeafLayout {
     #[default]
     Vertices,
     /// Vertex indices into one copy of the mesh's positions held by the BVH:
-    /// about 16 bytes per triangle plus 16 per vertex (a closed mesh has
+    /// about 16 bytes per triangle plus 12 per vertex (a closed mesh has
     /// about half as many vertices as triangles), for a gather of the
     /// vertices per leaf test. For scenes that would not fit otherwise.
     Indexed,
@@ -252,8 +252,9 @@ struct Leaves {
     blocks: PageVec<tri4::TriBlock>,
     /// [`LeafLayout::Indexed`]: the same blocks holding vertex indices.
     iblocks: PageVec<tri4::IndexBlock>,
-    /// [`LeafLayout::Indexed`]: the vertices `iblocks` index, `w = 0`.
-    positions: PageVec<Vec4>,
+    /// [`LeafLayout::Indexed`]: the coordinates of the vertices `iblocks`
+    /// index, three floats each, then one padding float.
+    positions: PageVec<f32>,
 }
 
 /// Collapses the binary `nodes` into the traversal tree and packs its leaves
@@ -309,7 +310,7 @@ impl Bvh {
     /// the mesh's triangle soup, in either layout.
     ///
     /// [`LeafLayout::Indexed`] keeps one copy of the vertices the triangles
-    /// use (16 bytes per vertex, renumbered in leaf order) and the leaves'
+    /// use (12 bytes per vertex, renumbered in leaf order) and the leaves'
     /// vertex indices instead of their vertices. Triangles with an index out
     /// of range or a non-finite vertex are skipped.
     ///
@@ -575,7 +576,7 @@ impl Bvh {
         self.wide.len() * std::mem::size_of::<wide::WideNode>()
             + l.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
             + l.iblocks.len() * std::mem::size_of::<tri4::IndexBlock>()
-            + l.positions.len() * std::mem::size_of::<Vec4>()
+            + l.positions.len() * std::mem::size_of::<f32>()
     }
 
     /// Number of triangles stored (input triangles minus skipped non-finite ones).

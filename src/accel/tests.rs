@@ -365,7 +365,7 @@ fn indexed_layout_holds_less_memory() {
     let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
     let per_tri = |b: &Bvh| b.memory_bytes() as f64 / idx.len() as f64;
     // Blocks of 64 instead of 160 bytes (24 bytes per triangle less in full
-    // blocks), and 16 bytes per vertex (half a vertex per triangle): at
+    // blocks), and 12 bytes per vertex (half a vertex per triangle): at
     // least 15 bytes per triangle less (58.2 against 40.5 when written).
     assert!(per_tri(&compact) + 15.0 < per_tri(&fast), "{} against {}", per_tri(&compact), per_tri(&fast));
     // With the caller's index buffer (12 bytes per triangle), within the

@@ -83,12 +83,16 @@ impl IndexBlock {
     }
 
     /// The block's vertices in the layout of [`TriBlock::v`], gathered from
-    /// `positions` (`w` lanes ignored): four loads and a 4×4 transpose per
-    /// vertex slot.
+    /// `coords` (`x y z` of each vertex, then one padding float; see
+    /// [`renumber_vertices`]): a 16-byte load and a 4×4 transpose per
+    /// vertex slot, the fourth float (the next vertex's `x`) discarded.
     #[inline(always)]
-    pub fn vertices(&self, positions: &[Vec4]) -> [[Vec4; 3]; 3] {
+    pub fn vertices(&self, coords: &[f32]) -> [[Vec4; 3]; 3] {
         let slot = |k: usize| {
-            let p = self.vi[k].map(|i| positions[i as usize]);
+            let p = self.vi[k].map(|i| {
+                let o = 3 * i as usize;
+                Vec4::from_slice(&coords[o..o + 4])
+            });
             let m = glam::Mat4::from_cols(p[0], p[1], p[2], p[3]).transpose();
             [m.x_axis, m.y_axis, m.z_axis]
         };
@@ -101,21 +105,27 @@ impl IndexBlock {
 /// indices renumbered to match: neighbouring leaves' vertices then share
 /// cache lines, where the mesh's own order (rows of a grid, say) spreads a
 /// leaf's vertices over several. Vertices no triangle uses are dropped.
-pub(crate) fn renumber_vertices(blocks: &mut [IndexBlock], positions: &[Vec3]) -> PageVec<Vec4> {
-    let mut new_index = vec![u32::MAX; if blocks.is_empty() { 0 } else { positions.len() }];
+/// Returned as `x y z` per vertex (12 bytes) and one padding float, so
+/// [`IndexBlock::vertices`] can load any vertex as four floats.
+pub(crate) fn renumber_vertices(blocks: &mut [IndexBlock], positions: &[Vec3]) -> PageVec<f32> {
+    if blocks.is_empty() {
+        return PageVec::default();
+    }
+    let mut new_index = vec![u32::MAX; positions.len()];
     let mut out = Vec::new();
     for b in blocks.iter_mut() {
         for j in 0..4 {
             for k in 0..3 {
                 let v = b.vi[k][j] as usize;
                 if new_index[v] == u32::MAX {
-                    new_index[v] = out.len() as u32;
-                    out.push(positions[v].extend(0.0));
+                    new_index[v] = (out.len() / 3) as u32;
+                    out.extend_from_slice(&positions[v].to_array());
                 }
                 b.vi[k][j] = new_index[v];
             }
         }
     }
+    out.push(0.0);
     PageVec::from_vec(out)
 }
 
