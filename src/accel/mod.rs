@@ -299,7 +299,7 @@ impl Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let triangle = |i: usize| Some(triangles[i]);
         let (nodes, prims, bounds) = build::build(triangles.len(), triangle);
-        let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::soup_lanes(triangles));
+        let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::vertex_lanes(triangle));
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
         Bvh::assemble(&nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
@@ -326,7 +326,7 @@ impl Bvh {
         let (nodes, prims, bounds) = build::build(indices.len(), triangle);
         let packed = match layout {
             LeafLayout::Vertices => {
-                let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::mesh_lanes(positions, indices));
+                let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::vertex_lanes(triangle));
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
             LeafLayout::Indexed => {

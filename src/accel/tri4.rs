@@ -31,9 +31,6 @@ pub(crate) struct TriBlock {
 const _: () = assert!(std::mem::size_of::<TriBlock>() == 160);
 
 impl TriBlock {
-    /// Unused lanes hold zeros; callers mask them out by the leaf's lanes.
-    const EMPTY: TriBlock = TriBlock { v: [[Vec4::ZERO; 3]; 3], prim: [0; 4] };
-
     /// Stores triangle `t` (the caller's index `prim`) in lane `j`.
     fn set(&mut self, j: usize, t: &[Vec3; 3], prim: u32) {
         for (k, vk) in self.v.iter_mut().enumerate() {
@@ -69,10 +66,6 @@ pub(crate) struct IndexBlock {
 const _: () = assert!(std::mem::size_of::<IndexBlock>() == 64);
 
 impl IndexBlock {
-    /// Unused lanes name vertex 0, which exists in any BVH with a block;
-    /// callers mask them out by the leaf's lanes.
-    const EMPTY: IndexBlock = IndexBlock { vi: [[0; 4]; 3], prim: [0; 4] };
-
     /// Stores the triangle of vertex indices `t` (the caller's index `prim`)
     /// in lane `j`.
     fn set(&mut self, j: usize, t: [u32; 3], prim: u32) {
@@ -136,26 +129,20 @@ pub(crate) trait Block: Copy {
 }
 
 impl Block for TriBlock {
-    const EMPTY: TriBlock = TriBlock::EMPTY;
+    /// Unused lanes hold zeros; callers mask them out by the leaf's lanes.
+    const EMPTY: TriBlock = TriBlock { v: [[Vec4::ZERO; 3]; 3], prim: [0; 4] };
 }
 
 impl Block for IndexBlock {
-    const EMPTY: IndexBlock = IndexBlock::EMPTY;
+    /// Unused lanes name vertex 0, which exists in any BVH with a block;
+    /// callers mask them out by the leaf's lanes.
+    const EMPTY: IndexBlock = IndexBlock { vi: [[0; 4]; 3], prim: [0; 4] };
 }
 
-/// Lane writer for [`TriBlock`]s over a triangle soup: stores triangle
-/// `prim` in lane `j` of a block.
-pub(crate) fn soup_lanes(triangles: &[[Vec3; 3]]) -> impl Fn(&mut TriBlock, usize, u32) + '_ {
-    move |b, j, prim| b.set(j, &triangles[prim as usize], prim)
-}
-
-/// Lane writer for [`TriBlock`]s over an indexed mesh (indices checked by the
-/// build).
-pub(crate) fn mesh_lanes<'a>(
-    positions: &'a [Vec3],
-    indices: &'a [[u32; 3]],
-) -> impl Fn(&mut TriBlock, usize, u32) + 'a {
-    move |b, j, prim| b.set(j, &indices[prim as usize].map(|i| positions[i as usize]), prim)
+/// Lane writer for [`TriBlock`]s: stores the vertices `triangle(prim)` of
+/// triangle `prim` (one the build kept) in lane `j` of a block.
+pub(crate) fn vertex_lanes(triangle: impl Fn(usize) -> Option<[Vec3; 3]>) -> impl Fn(&mut TriBlock, usize, u32) {
+    move |b, j, prim| b.set(j, &triangle(prim as usize).expect("a triangle the build kept"), prim)
 }
 
 /// Lane writer for [`IndexBlock`]s (vertex indices).

@@ -36,7 +36,7 @@ pub enum SamplerArg {
 pub enum BvhArg {
     /// Vertices copied into the leaves (fastest).
     Vertices,
-    /// Vertex indices into one copy of the meshes' vertices (about 25 bytes per triangle less).
+    /// Vertex indices into one copy of the meshes' vertices (about 20 bytes per triangle less).
     Indexed,
 }
 
