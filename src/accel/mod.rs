@@ -444,48 +444,99 @@ impl Bvh {
     /// `accept` keeps (an alpha test: `accept` sees each candidate's `t`,
     /// barycentrics and `prim`, and returns false to let the ray pass).
     /// Slower than [`Bvh::intersect`]; use it only for non-opaque geometry.
+    /// Runs the x86-64-v3 copy of the traversal when [`Bvh::intersect`] does.
     #[inline]
-    pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
+    #[allow(unsafe_code)]
+    pub fn intersect_filtered(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
         if self.len == 0 {
             return None;
         }
+        #[cfg(target_arch = "x86_64")]
+        if matches!(self.kernel, Kernel::V3 | Kernel::V3Indexed) {
+            // SAFETY: as in `intersect`.
+            return unsafe { self.intersect_filtered_v3(ray, t_max, accept) };
+        }
+        self.intersect_filtered_isa::<false>(ray, t_max, accept)
+    }
+
+    /// [`Bvh::intersect_filtered`]'s traversal (`AVX`: as in
+    /// [`Bvh::intersect_isa`]), for either leaf layout.
+    #[inline(always)]
+    fn intersect_filtered_isa<const AVX: bool>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        mut accept: impl FnMut(&Hit) -> bool,
+    ) -> Option<Hit> {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
         if self.leaves.layout == LeafLayout::Indexed {
             return match wr.kz {
-                0 => self.closest::<0, _, false, true>(&wr, ray, t_max, accept),
-                1 => self.closest::<1, _, false, true>(&wr, ray, t_max, accept),
-                _ => self.closest::<2, _, false, true>(&wr, ray, t_max, accept),
+                0 => self.closest::<0, _, AVX, true>(&wr, ray, t_max, accept),
+                1 => self.closest::<1, _, AVX, true>(&wr, ray, t_max, accept),
+                _ => self.closest::<2, _, AVX, true>(&wr, ray, t_max, accept),
             };
         }
         match wr.kz {
-            0 => self.closest::<0, _, false, false>(&wr, ray, t_max, accept),
-            1 => self.closest::<1, _, false, false>(&wr, ray, t_max, accept),
-            _ => self.closest::<2, _, false, false>(&wr, ray, t_max, accept),
+            0 => self.closest::<0, _, AVX, false>(&wr, ray, t_max, accept),
+            1 => self.closest::<1, _, AVX, false>(&wr, ray, t_max, accept),
+            _ => self.closest::<2, _, AVX, false>(&wr, ray, t_max, accept),
         }
+    }
+
+    /// [`Bvh::intersect_filtered`] compiled for x86-64-v3 (the alpha test
+    /// inlined into it too). Called only after `render::v3_enabled`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn intersect_filtered_v3(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> Option<Hit> {
+        self.intersect_filtered_isa::<true>(ray, t_max, accept)
     }
 
     /// True when some candidate hit with `t` in `(0, t_max)` is kept by
     /// `accept` (see [`Bvh::intersect_filtered`]).
     #[inline]
-    pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, mut accept: impl FnMut(&Hit) -> bool) -> bool {
+    #[allow(unsafe_code)]
+    pub fn occluded_filtered(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> bool {
         if self.len == 0 {
             return false;
         }
+        #[cfg(target_arch = "x86_64")]
+        if matches!(self.kernel, Kernel::V3 | Kernel::V3Indexed) {
+            // SAFETY: as in `intersect`.
+            return unsafe { self.occluded_filtered_v3(ray, t_max, accept) };
+        }
+        self.occluded_filtered_isa::<false>(ray, t_max, accept)
+    }
+
+    /// [`Bvh::occluded_filtered`]'s traversal, as [`Bvh::intersect_filtered_isa`].
+    #[inline(always)]
+    fn occluded_filtered_isa<const AVX: bool>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        mut accept: impl FnMut(&Hit) -> bool,
+    ) -> bool {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         let wr = WatertightRay::new(ray);
         if self.leaves.layout == LeafLayout::Indexed {
             return match wr.kz {
-                0 => self.any::<0, _, false, true>(&wr, ray, t_max, accept),
-                1 => self.any::<1, _, false, true>(&wr, ray, t_max, accept),
-                _ => self.any::<2, _, false, true>(&wr, ray, t_max, accept),
+                0 => self.any::<0, _, AVX, true>(&wr, ray, t_max, accept),
+                1 => self.any::<1, _, AVX, true>(&wr, ray, t_max, accept),
+                _ => self.any::<2, _, AVX, true>(&wr, ray, t_max, accept),
             };
         }
         match wr.kz {
-            0 => self.any::<0, _, false, false>(&wr, ray, t_max, accept),
-            1 => self.any::<1, _, false, false>(&wr, ray, t_max, accept),
-            _ => self.any::<2, _, false, false>(&wr, ray, t_max, accept),
+            0 => self.any::<0, _, AVX, false>(&wr, ray, t_max, accept),
+            1 => self.any::<1, _, AVX, false>(&wr, ray, t_max, accept),
+            _ => self.any::<2, _, AVX, false>(&wr, ray, t_max, accept),
         }
+    }
+
+    /// [`Bvh::occluded_filtered`] compiled for x86-64-v3.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn occluded_filtered_v3(&self, ray: &Ray, t_max: f32, accept: impl FnMut(&Hit) -> bool) -> bool {
+        self.occluded_filtered_isa::<true>(ray, t_max, accept)
     }
 
     /// True when any triangle is hit with `t` in `(0, t_max)`; returns at the

@@ -537,5 +537,19 @@ fn portable_and_v3_traversal_agree_bit_for_bit() {
         assert_eq!(bits(v3_hit), bits(compact.intersect_isa::<false, true>(&r, t_max)), "indexed ray {k}");
         assert_eq!(v3_any, compact.occluded_isa::<false, true>(&r, t_max), "indexed ray {k}");
         assert_eq!(bits(compact.intersect(&r, t_max)), bits(v3_hit), "indexed ray {k}");
+        // Filtered (alpha) queries: the public ones run the v3 copy.
+        let odd = |h: &Hit| h.prim % 3 != 1;
+        for b in [&bvh, &compact] {
+            assert_eq!(
+                bits(b.intersect_filtered(&r, t_max, odd)),
+                bits(b.intersect_filtered_isa::<false>(&r, t_max, odd)),
+                "filtered ray {k}"
+            );
+            assert_eq!(
+                b.occluded_filtered(&r, t_max, odd),
+                b.occluded_filtered_isa::<false>(&r, t_max, odd),
+                "filtered ray {k}"
+            );
+        }
     }
 }
