@@ -1,10 +1,12 @@
 //! Bottom-level geometry of a [`super::World`]: the shapes of the scene (or
-//! of one instanced object) split into three acceleration structures so the
-//! common case stays on the fast path:
+//! of one instanced object) in two acceleration structures:
 //!
-//! * opaque triangles: the plain triangle [`Bvh`] (no per-hit callback);
-//! * non-opaque triangles (`alpha < 1`): a second triangle BVH traversed
-//!   with [`Bvh::intersect_filtered`], which asks the alpha test per candidate;
+//! * triangles: one triangle [`Bvh`] over every mesh shape, the opaque ones'
+//!   triangles first. Without non-opaque (`alpha < 1`) triangles the plain
+//!   queries answer (no per-hit callback); with them the filtered queries
+//!   ([`Bvh::intersect_filtered`]) ask the alpha test for the candidates past
+//!   the opaque ones. One tree, so a ray through foliage over opaque
+//!   geometry is traversed once, not once per kind;
 //! * analytic shapes (spheres, disks, cylinders): a [`BoxBvh`] over their
 //!   world boxes, whose leaves run the quadric test (and the alpha test for
 //!   non-opaque ones).
@@ -142,42 +144,51 @@ impl PrimMap {
 /// Acceleration structures over one set of shapes.
 #[derive(Clone, Debug)]
 pub(super) struct Blas {
+    /// Every mesh shape's triangles, the opaque shapes' first.
     tris: Bvh,
     tri_map: PrimMap,
-    cut: Bvh,
-    cut_map: PrimMap,
+    /// Triangles of `tris` from this index on are non-opaque (alpha-tested);
+    /// `u32::MAX` when none is.
+    first_cut: u32,
     analytic: BoxBvh,
     quads: Vec<(u32, Quadric, bool)>,
 }
 
 impl Blas {
-    /// Builds over `shapes` (global shape id, shape), the triangle BVHs'
+    /// Builds over `shapes` (global shape id, shape), the triangle BVH's
     /// leaves in `layout`. Shapes with `alpha <= 0` still go in (the alpha
     /// test skips them), as pbrt does.
     pub fn new<'s>(shapes: impl Iterator<Item = (u32, &'s Shape)>, layout: LeafLayout) -> Blas {
-        let (mut opaque, mut cut) = (Vec::new(), Vec::new());
+        let (mut meshes, mut cut) = (Vec::new(), Vec::new());
         let mut quads = Vec::new();
         for (id, shape) in shapes {
             match &shape.surface {
                 Surface::Analytic(q) => quads.push((id, **q, shape.is_opaque())),
                 Surface::Mesh if shape.mesh.is_empty() => {}
-                Surface::Mesh => (if shape.is_opaque() { &mut opaque } else { &mut cut }).push((id, shape)),
+                Surface::Mesh => (if shape.is_opaque() { &mut meshes } else { &mut cut }).push((id, shape)),
             }
         }
-        let (tris, tri_map) = triangle_bvh(&opaque, layout);
-        let (cut, cut_map) = triangle_bvh(&cut, layout);
+        let first_cut = if cut.is_empty() { u32::MAX } else { meshes.iter().map(|(_, s)| s.mesh.len() as u32).sum() };
+        meshes.extend(cut);
+        let (tris, tri_map) = triangle_bvh(&meshes, layout);
         let boxes: Vec<Aabb> = quads.iter().map(|(_, q, _)| q.world_bounds()).collect();
-        Blas { tris, tri_map, cut, cut_map, analytic: BoxBvh::build(&boxes), quads }
+        Blas { tris, tri_map, first_cut, analytic: BoxBvh::build(&boxes), quads }
+    }
+
+    /// True when some triangle is non-opaque.
+    #[inline]
+    fn has_cut(&self) -> bool {
+        self.first_cut != u32::MAX
     }
 
     /// True when the BLAS holds opaque triangles only (no alpha, no analytic
     /// shapes): [`Blas::opaque_triangles`] answers every query.
     pub fn is_triangles_only(&self) -> bool {
-        self.cut.is_empty() && self.analytic.is_empty()
+        !self.has_cut() && self.analytic.is_empty()
     }
 
-    /// The opaque-triangle BVH and the map from its triangles to `(shape,
-    /// triangle)`.
+    /// The triangle BVH and the map from its triangles to `(shape,
+    /// triangle)`: all the geometry when [`Blas::is_triangles_only`].
     #[inline]
     pub fn opaque_triangles(&self) -> (&Bvh, &PrimMap) {
         (&self.tris, &self.tri_map)
@@ -185,44 +196,41 @@ impl Blas {
 
     /// Bounds of everything inside.
     pub fn bounds(&self) -> Aabb {
-        self.tris.bounds().union(&self.cut.bounds()).union(&self.analytic.bounds())
+        self.tris.bounds().union(&self.analytic.bounds())
     }
 
     /// True when there is nothing to hit.
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty() && self.cut.is_empty() && self.analytic.is_empty()
+        self.tris.is_empty() && self.analytic.is_empty()
     }
 
     /// Bytes held by the acceleration structures and the maps to shapes.
     pub fn memory_bytes(&self) -> usize {
         self.tris.memory_bytes()
-            + self.cut.memory_bytes()
             + self.analytic.memory_bytes()
             + self.tri_map.memory_bytes()
-            + self.cut_map.memory_bytes()
             + self.quads.len() * std::mem::size_of::<(u32, Quadric, bool)>()
+    }
+
+    /// The triangle hit of a BVH hit.
+    #[inline(always)]
+    fn tri_hit(&self, h: &crate::accel::Hit) -> PrimHit {
+        let (shape, tri) = self.tri_map.get(h.prim);
+        PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }
     }
 
     /// Closest accepted hit with `t` in `(0, t_max)`.
     #[inline]
     pub fn closest(&self, ray: &Ray, t_max: f32, alpha: &impl AlphaTest) -> Option<(f32, PrimHit)> {
-        let mut best = self.tris.intersect(ray, t_max).map(|h| {
-            let (shape, tri) = self.tri_map.get(h.prim);
-            (h.t, PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 })
-        });
-        let mut t = best.map_or(t_max, |b| b.0);
-        if !self.cut.is_empty() {
-            let map = &self.cut_map;
-            let tri_hit = |h: &crate::accel::Hit| {
-                let (shape, tri) = map.get(h.prim);
-                PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }
-            };
-            if let Some(h) = self.cut.intersect_filtered(ray, t, |h| alpha(&tri_hit(h), ray)) {
-                t = h.t;
-                best = Some((h.t, tri_hit(&h)));
-            }
-        }
+        let h = if self.has_cut() {
+            let first_cut = self.first_cut;
+            self.tris.intersect_filtered(ray, t_max, |h| h.prim < first_cut || alpha(&self.tri_hit(h), ray))
+        } else {
+            self.tris.intersect(ray, t_max)
+        };
+        let mut best = h.map(|h| (h.t, self.tri_hit(&h)));
         if !self.analytic.is_empty() {
+            let t = best.map_or(t_max, |b| b.0);
             self.analytic.closest(ray, t, |k, tm| {
                 let (shape, q, opaque) = &self.quads[k as usize];
                 let shape = *shape;
@@ -241,18 +249,14 @@ impl Blas {
     /// True when an accepted hit exists with `t` in `(0, t_max)`.
     #[inline]
     pub fn any(&self, ray: &Ray, t_max: f32, alpha: &impl AlphaTest) -> bool {
-        if self.tris.occluded(ray, t_max) {
+        let blocked = if self.has_cut() {
+            let first_cut = self.first_cut;
+            self.tris.occluded_filtered(ray, t_max, |h| h.prim < first_cut || alpha(&self.tri_hit(h), ray))
+        } else {
+            self.tris.occluded(ray, t_max)
+        };
+        if blocked {
             return true;
-        }
-        if !self.cut.is_empty() {
-            let map = &self.cut_map;
-            let hit = self.cut.occluded_filtered(ray, t_max, |h| {
-                let (shape, tri) = map.get(h.prim);
-                alpha(&PrimHit::Tri { shape, tri, b1: h.b1, b2: h.b2 }, ray)
-            });
-            if hit {
-                return true;
-            }
         }
         !self.analytic.is_empty()
             && self.analytic.any(ray, t_max, |k| {
