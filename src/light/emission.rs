@@ -8,7 +8,7 @@
 //! [`LightSet::supports_emission`] tells callers to use another integrator.
 
 use super::{analytic::smooth_step, Light, LightSet};
-use crate::math::sampling::{cosine_hemisphere, uniform_triangle};
+use crate::math::sampling::cosine_hemisphere;
 use crate::math::{Frame, Vec2, Vec3};
 use crate::spectrum::Rgb;
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -64,8 +64,7 @@ impl LightSet {
         }
         let s = match self.lights.get(i) {
             Some(l) => {
-                let [b0, b1, b2] = uniform_triangle(u_pos);
-                let p = l.v[0] * b0 + l.v[1] * b1 + l.v[2] * b2;
+                let p = l.point(u_pos);
                 let (mut u, mut pdf_side) = (u_dir, 1.0);
                 let mut n = l.n;
                 if l.two_sided {
@@ -163,6 +162,7 @@ mod tests {
             area: 0.5,
             radiance: Rgb::splat(2.0),
             two_sided: true,
+            parallelogram: false,
         };
         let spot = Light::Spot { p: Vec3::ONE, axis: -Vec3::Z, i: Rgb::ONE, cos_start: 0.9, cos_end: 0.8 };
         LightSet::with_lights(vec![tri], vec![Light::Point { p: Vec3::ONE, i: Rgb::ONE }, spot], 1.0)

@@ -1,6 +1,8 @@
 //! Light sources and light sampling.
 //!
-//! Each emissive triangle is a light, sampled uniformly by area; emissive
+//! Each emissive triangle is a light, sampled uniformly by area, except that
+//! two consecutive triangles of a mesh that make up a parallelogram (the usual
+//! quad split in two) are one parallelogram light; emissive
 //! spheres, disks and cylinders are [`ShapeLight`]s; point, spot,
 //! distant and infinite (environment) lights come from the scene's
 //! [`LightDesc`] list. Next-event estimation chooses among the lights with a
@@ -27,10 +29,11 @@ use crate::math::{Vec2, Vec3};
 use crate::scene::{Scene, Surface};
 use crate::spectrum::Rgb;
 
-/// One emissive triangle.
+/// One emissive triangle, or parallelogram.
 #[derive(Clone, Copy, Debug)]
 pub struct TriangleLight {
-    /// Corners.
+    /// Corners; for a parallelogram, one corner and its two neighbours (the
+    /// fourth corner is `v[1] + v[2] - v[0]`).
     pub v: [Vec3; 3],
     /// Unit front normal (emission side of one-sided lights).
     pub n: Vec3,
@@ -40,9 +43,34 @@ pub struct TriangleLight {
     pub radiance: Rgb,
     /// Emits from both sides.
     pub two_sided: bool,
+    /// The light is the parallelogram spanned by `v[1] - v[0]` and `v[2] -
+    /// v[0]`, not the triangle.
+    pub parallelogram: bool,
 }
 
 impl TriangleLight {
+    /// The point of the light at sample `u` in `[0,1)²`, uniform by area.
+    #[inline(always)]
+    pub fn point(&self, u: Vec2) -> Vec3 {
+        if self.parallelogram {
+            return self.v[0] + (self.v[1] - self.v[0]) * u.x + (self.v[2] - self.v[0]) * u.y;
+        }
+        let [b0, b1, b2] = uniform_triangle(u);
+        self.v[0] * b0 + self.v[1] * b1 + self.v[2] * b2
+    }
+
+    /// The corners' bounds.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let [a, b, c] = self.v;
+        let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+        if self.parallelogram {
+            let d = b + c - a;
+            (lo.min(d), hi.max(d))
+        } else {
+            (lo, hi)
+        }
+    }
+
     /// Radiance leaving the light toward direction `w` (pointing away from it).
     #[inline]
     pub fn radiance_toward(&self, w: Vec3) -> Rgb {
@@ -149,20 +177,34 @@ impl LightSet {
                 }
                 continue;
             }
-            for i in 0..shape.mesh.len() {
-                let Some(e) = emission else {
-                    prim_light.push(u32::MAX);
-                    continue;
-                };
+            let Some(e) = emission else {
+                prim_light.extend(std::iter::repeat_n(u32::MAX, shape.mesh.len()));
+                continue;
+            };
+            let mut i = 0;
+            while i < shape.mesh.len() {
                 let v = shape.mesh.triangle(i);
                 let (n, area) = shape.mesh.front_normal(i);
                 if !(area > 0.0) || n == Vec3::ZERO {
                     prim_light.push(u32::MAX);
+                    i += 1;
                     continue;
                 }
-                prim_light.push(lights.len() as u32);
-                lights.push(TriangleLight { v, n, area, radiance: e.radiance, two_sided: e.two_sided });
+                let quad = (i + 1 < shape.mesh.len()).then(|| parallelogram(&shape.mesh, i)).flatten();
+                let covered = if quad.is_some() { 2 } else { 1 };
+                let mut light = quad.unwrap_or(TriangleLight {
+                    v,
+                    n,
+                    area,
+                    radiance: Rgb::ZERO,
+                    two_sided: false,
+                    parallelogram: false,
+                });
+                (light.radiance, light.two_sided) = (e.radiance, e.two_sided);
+                prim_light.extend(std::iter::repeat_n(lights.len() as u32, covered));
+                lights.push(light);
                 tri_alpha.push(shape.alpha.min(1.0));
+                i += covered;
             }
         }
         let others = scene.lights.iter().map(Light::new).collect();
@@ -234,15 +276,8 @@ impl LightSet {
         for (i, &w) in powers.iter().enumerate() {
             let phi = w as f32;
             let b = if let Some(l) = lights.get(i) {
-                Some(LightBounds {
-                    lo: l.v[0].min(l.v[1]).min(l.v[2]),
-                    hi: l.v[0].max(l.v[1]).max(l.v[2]),
-                    phi,
-                    w: l.n,
-                    cos_theta_o: 1.0,
-                    cos_theta_e: 0.0,
-                    two_sided: l.two_sided,
-                })
+                let (lo, hi) = l.bounds();
+                Some(LightBounds { lo, hi, phi, w: l.n, cos_theta_o: 1.0, cos_theta_e: 0.0, two_sided: l.two_sided })
             } else if let Some(sl) = shapes.get(i - nt) {
                 // Curved emitters: normals in every direction.
                 let bb = sl.quadric.world_bounds();
@@ -399,6 +434,9 @@ impl LightSet {
     /// (light BVH for lights with a position, power for the others).
     #[inline]
     pub fn pmf_at(&self, i: u32, p_ref: Vec3) -> f32 {
+        if self.len() == 1 {
+            return if i == 0 { 1.0 } else { 0.0 };
+        }
         if !self.use_bvh {
             return self.pmf.get(i as usize).copied().unwrap_or(0.0);
         }
@@ -412,6 +450,11 @@ impl LightSet {
     /// Chooses a light for next-event estimation at `p_ref`: `(index, probability)`.
     #[inline(always)]
     fn select(&self, p_ref: Vec3, u: f32) -> Option<(usize, f32)> {
+        // One light: nothing to choose (the BVH would give it probability 1,
+        // or 0 where its importance is 0, and then it sends nothing there).
+        if self.len() == 1 {
+            return Some((0, 1.0));
+        }
         if !self.use_bvh {
             let i = self.cdf.partition_point(|&c| c <= u).min(self.len() - 1);
             return Some((i, self.pmf[i]));
@@ -510,8 +553,7 @@ impl LightSet {
                 light: i as u32,
             });
         };
-        let [b0, b1, b2] = uniform_triangle(u);
-        let p = l.v[0] * b0 + l.v[1] * b1 + l.v[2] * b2;
+        let p = l.point(u);
         let d = p - p_ref;
         let dist2 = d.length_squared();
         if !(dist2 > 0.0) {
@@ -528,6 +570,39 @@ impl LightSet {
         let radiance = radiance * self.alpha.get(i).copied().unwrap_or(1.0);
         Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false, light: i as u32 })
     }
+}
+
+/// Triangles `i` and `i + 1` of `mesh` as one parallelogram light (radiance
+/// unset), when they share an edge, face the same way and their four
+/// corners form a parallelogram (the fourth corner within 1e-5 of the edge
+/// lengths of where it should be): the usual split of a quad. Sampling the
+/// parallelogram by area is sampling the two triangles' union by area, with
+/// one light instead of two to choose between.
+fn parallelogram(mesh: &crate::geometry::TriangleMesh, i: usize) -> Option<TriangleLight> {
+    let (t, u) = (mesh.indices[i], mesh.indices[i + 1]);
+    let ((n, a1), (n2, a2)) = (mesh.front_normal(i), mesh.front_normal(i + 1));
+    if !(a2 > 0.0) || n.dot(n2) < 1.0 - 1e-6 {
+        return None;
+    }
+    // The corner of `t` not on the shared edge, and the edge's two ends.
+    let shared = |v: u32| u.contains(&v);
+    let k = (0..3).find(|&k| !shared(t[k]))?;
+    let (p, q) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+    if !(shared(p) && shared(q)) {
+        return None;
+    }
+    let s = *u.iter().find(|&&v| v != p && v != q)?;
+    let at = |v: u32| mesh.positions.get(v as usize).copied();
+    let (r, p, q, s) = (at(t[k])?, at(p)?, at(q)?, at(s)?);
+    let tol = 1e-5 * ((p - r).length() + (q - r).length());
+    ((s - (p + q - r)).length() <= tol).then_some(TriangleLight {
+        v: [r, p, q],
+        n,
+        area: a1 + a2,
+        radiance: Rgb::ZERO,
+        two_sided: false,
+        parallelogram: true,
+    })
 }
 
 /// Radius of the bounding sphere of all shape vertices, instances included
@@ -570,5 +645,76 @@ fn scene_radius(scene: &Scene) -> f32 {
         0.5 * (hi - lo).length()
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::TriangleMesh;
+
+    fn mesh(positions: Vec<Vec3>, indices: Vec<[u32; 3]>) -> TriangleMesh {
+        TriangleMesh { positions, normals: Vec::new(), uvs: Vec::new(), indices }
+    }
+
+    /// The square [0, 2] × [0, 1] at height `z`, facing down, split along a
+    /// diagonal (the pbrt/Blender quad split).
+    fn quad(z: f32, skew: f32) -> TriangleMesh {
+        let p =
+            vec![Vec3::new(0.0, 0.0, z), Vec3::new(0.0, 1.0, z), Vec3::new(2.0 + skew, 1.0, z), Vec3::new(2.0, 0.0, z)];
+        mesh(p, vec![[0, 1, 2], [0, 2, 3]])
+    }
+
+    #[test]
+    fn quad_halves_are_one_parallelogram_light() {
+        let m = quad(1.0, 0.0);
+        let l = parallelogram(&m, 0).expect("a rectangle split in two");
+        assert!((l.area - 2.0).abs() < 1e-6 && (l.n - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
+        let (lo, hi) = l.bounds();
+        assert_eq!((lo, hi), (Vec3::new(0.0, 0.0, 1.0), Vec3::new(2.0, 1.0, 1.0)));
+        // A trapezoid is not a parallelogram; nor are triangles without a
+        // shared edge, or facing opposite ways.
+        assert!(parallelogram(&quad(1.0, 0.3), 0).is_none());
+        let mut p = quad(1.0, 0.0).positions;
+        p.extend([Vec3::new(5.0, 0.0, 1.0), Vec3::new(5.0, 1.0, 1.0)]);
+        let apart = mesh(p, vec![[0, 1, 2], [3, 5, 4]]);
+        assert!(parallelogram(&apart, 0).is_none());
+        let flipped = mesh(quad(1.0, 0.0).positions, vec![[0, 1, 2], [0, 3, 2]]);
+        assert!(parallelogram(&flipped, 0).is_none());
+    }
+
+    /// Next-event estimates of the irradiance under the light, `L cos / pdf`
+    /// averaged over a 64 × 64 grid of samples, against the closed form for a
+    /// rectangle parallel to a differential area at one of its corners
+    /// (Howell's configuration factor C-11): `E = π L F`.
+    #[test]
+    fn parallelogram_light_gives_the_closed_form_irradiance() {
+        let (a, b, c) = (2.0f64, 1.0f64, 1.0f64);
+        let (x, y) = (a / c, b / c);
+        let f = (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
+            + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan())
+            / (2.0 * std::f64::consts::PI);
+        let mut l = parallelogram(&quad(1.0, 0.0), 0).unwrap();
+        l.radiance = Rgb::ONE;
+        let set = LightSet::new(vec![l]);
+        let n = 64;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            for j in 0..n {
+                let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let s = set.sample(Vec3::ZERO, 0.5, u).expect("the light faces the point");
+                let pdf = set.pdf(0, Vec3::ZERO, s.p);
+                assert!((pdf - s.pdf).abs() <= 1e-4 * s.pdf, "pdf {pdf} against {}", s.pdf);
+                let e = (s.radiance.r * s.wi.z / s.pdf) as f64;
+                (sum, sum2) = (sum + e, sum2 + e * e);
+            }
+        }
+        let m = (n * n) as f64;
+        let (mean, var) = (sum / m, sum2 / m - (sum / m).powi(2));
+        // Stratified samples: the error is below the independent-sample
+        // standard error, so four of those is a safe bound.
+        let tol = 4.0 * (var / m).sqrt();
+        let exact = std::f64::consts::PI * f;
+        assert!((mean - exact).abs() < tol, "E = {mean} against {exact} ± {tol}");
     }
 }
