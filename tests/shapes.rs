@@ -179,9 +179,9 @@ fn irradiance(lights: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
     let (mut s, mut s2) = (0.0f64, 0.0f64);
     for i in 0..samples {
         let u = Vec2::new((i as f32 + 0.5) / samples as f32, (i as f32 * 0.618_034).fract());
-        let Some(ls) = lights.sample(p, 0.5, u) else { continue };
+        let Some(ls) = lights.sample(p, Vec3::ZERO, 0.5, u) else { continue };
         // The scenes here have a single light, index 0.
-        let pdf = lights.pdf(0, p, ls.p);
+        let pdf = lights.pdf(0, p, Vec3::ZERO, ls.p);
         // (Grazing samples, with huge pdfs, amplify the rounding of the point.)
         assert!((pdf - ls.pdf).abs() <= 1e-3 * ls.pdf || ls.pdf > 1e4, "pdf {pdf} vs sample pdf {}", ls.pdf);
         let v = (ls.radiance.average() * ls.wi.dot(n).max(0.0) / ls.pdf) as f64;

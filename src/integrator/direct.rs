@@ -68,7 +68,7 @@ impl DirectIntegrator {
 
         // Light sampling.
         if !bsdf.is_specular() {
-            if let Some(ls) = world.lights.sample(hit.p, u_select, u_light) {
+            if let Some(ls) = world.lights.sample(hit.p, ns, u_select, u_light) {
                 let wi_local = frame.to_local(ls.wi);
                 let f = bsdf.eval(wo_local, wi_local);
                 if (ls.wi.dot(ng) > 0.0) == (wi_local.z > 0.0) && !f.is_black() {
@@ -108,7 +108,7 @@ impl DirectIntegrator {
                                 let w = if bs.specular {
                                     1.0
                                 } else {
-                                    power_heuristic(bs.pdf, world.lights.pdf(h2.light, hit.p, h2.p))
+                                    power_heuristic(bs.pdf, world.lights.pdf(h2.light, hit.p, ns, h2.p))
                                 };
                                 direct += bs.weight * le * w;
                             }

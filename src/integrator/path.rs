@@ -37,6 +37,8 @@ pub(crate) struct PathState {
     /// its sample a Dirac lobe, where was it, and with what pdf.
     pub specular_bounce: bool,
     pub prev_p: Vec3,
+    /// Shading normal there (what light selection weighed lights by).
+    pub prev_n: Vec3,
     pub prev_pdf: f32,
     /// Product of eta² over transmissions: Russian roulette looks at
     /// beta·eta_scale so radiance scaling inside glass does not kill paths (pbrt-v4).
@@ -56,6 +58,7 @@ impl PathState {
             depth: 0,
             specular_bounce: true,
             prev_p: ray.o,
+            prev_n: Vec3::ZERO,
             prev_pdf: 0.0,
             eta_scale: 1.0,
             skips: 0,
@@ -125,7 +128,7 @@ impl PathIntegrator {
                 let w = if st.specular_bounce {
                     1.0
                 } else {
-                    let light_pdf = world.lights.pdf(hit.light, st.prev_p, hit.p);
+                    let light_pdf = world.lights.pdf(hit.light, st.prev_p, st.prev_n, hit.p);
                     power_heuristic(st.prev_pdf, light_pdf)
                 };
                 let c = st.beta * le * w;
@@ -165,7 +168,7 @@ impl PathIntegrator {
 
         // Next-event estimation: sample a light, trace a shadow ray.
         if !bsdf.is_specular() {
-            if let Some(ls) = world.lights.sample(hit.p, u_select, u_light) {
+            if let Some(ls) = world.lights.sample(hit.p, ns, u_select, u_light) {
                 let wi_local = frame.to_local(ls.wi);
                 // The geometric and shading normals must agree on which side
                 // wi is (reflection vs transmission): no light leaks.
@@ -202,6 +205,7 @@ impl PathIntegrator {
         st.specular_bounce = bs.specular;
         st.prev_pdf = bs.pdf;
         st.prev_p = hit.p;
+        st.prev_n = ns;
 
         // Russian roulette (unbiased: survivors are reweighted by 1/(1-q)).
         let m = st.beta.max_component() * st.eta_scale;

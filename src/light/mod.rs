@@ -430,10 +430,11 @@ impl LightSet {
         self.pmf[i as usize]
     }
 
-    /// Probability that next-event estimation at `p_ref` selects light `i`
-    /// (light BVH for lights with a position, power for the others).
+    /// Probability that next-event estimation at `p_ref` (surface normal
+    /// `n_ref`, or zero off surfaces) selects light `i` (light BVH for
+    /// lights with a position, power for the others).
     #[inline]
-    pub fn pmf_at(&self, i: u32, p_ref: Vec3) -> f32 {
+    pub fn pmf_at(&self, i: u32, p_ref: Vec3, n_ref: Vec3) -> f32 {
         if self.len() == 1 {
             return if i == 0 { 1.0 } else { 0.0 };
         }
@@ -441,7 +442,7 @@ impl LightSet {
             return self.pmf.get(i as usize).copied().unwrap_or(0.0);
         }
         match self.in_bvh.get(i as usize) {
-            Some(&k) if k != u32::MAX => self.p_bvh * self.bvh.pmf(p_ref, Vec3::ZERO, k),
+            Some(&k) if k != u32::MAX => self.p_bvh * self.bvh.pmf(p_ref, n_ref, k),
             Some(_) => self.pmf[i as usize],
             None => 0.0,
         }
@@ -449,7 +450,7 @@ impl LightSet {
 
     /// Chooses a light for next-event estimation at `p_ref`: `(index, probability)`.
     #[inline(always)]
-    fn select(&self, p_ref: Vec3, u: f32) -> Option<(usize, f32)> {
+    fn select(&self, p_ref: Vec3, n_ref: Vec3, u: f32) -> Option<(usize, f32)> {
         // One light: nothing to choose (the BVH would give it probability 1,
         // or 0 where its importance is 0, and then it sends nothing there).
         if self.len() == 1 {
@@ -460,7 +461,7 @@ impl LightSet {
             return Some((i, self.pmf[i]));
         }
         if u < self.p_bvh {
-            let (k, pmf) = self.bvh.sample(p_ref, Vec3::ZERO, (u / self.p_bvh).min(1.0 - f32::EPSILON / 2.0))?;
+            let (k, pmf) = self.bvh.sample(p_ref, n_ref, (u / self.p_bvh).min(1.0 - f32::EPSILON / 2.0))?;
             return Some((self.bvh_index[k as usize] as usize, self.p_bvh * pmf));
         }
         // Distant and infinite lights by power.
@@ -482,13 +483,13 @@ impl LightSet {
         self.others.iter().map(|l| l.power(r)).sum()
     }
 
-    /// Solid-angle pdf that [`LightSet::sample`] from `p_ref` produces the point
-    /// `p` on light `i`, whose normal is `n`.
+    /// Solid-angle pdf that [`LightSet::sample`] from `p_ref` (normal
+    /// `n_ref`, the same as there) produces the point `p` on light `i`.
     #[inline]
-    pub fn pdf(&self, i: u32, p_ref: Vec3, p: Vec3) -> f32 {
+    pub fn pdf(&self, i: u32, p_ref: Vec3, n_ref: Vec3, p: Vec3) -> f32 {
         let Some(l) = self.lights.get(i as usize) else {
             return match self.shapes.get(i as usize - self.lights.len()) {
-                Some(l) => self.pmf_at(i, p_ref) * l.pdf(p_ref, p),
+                Some(l) => self.pmf_at(i, p_ref, n_ref) * l.pdf(p_ref, p),
                 None => 0.0,
             };
         };
@@ -498,16 +499,21 @@ impl LightSet {
         if cos <= 0.0 {
             return 0.0;
         }
-        self.pmf_at(i, p_ref) * dist2 / (cos * l.area)
+        self.pmf_at(i, p_ref, n_ref) * dist2 / (cos * l.area)
     }
 
-    /// Chooses a light by power with `u_light` and a point on it with `u`.
+    /// Chooses a light with `u_light` and a point on it with `u`, for the
+    /// shading point `p_ref` with surface normal `n_ref` (zero for a point
+    /// off any surface). The light BVH weighs lights by how much they can
+    /// light a surface there: by `|cos|` to the normal, either side, as
+    /// pbrt-v4's `BVHLightSampler` does, so lights near its horizon are
+    /// chosen less often. [`LightSet::pdf`] must get the same normal.
     #[inline(always)]
-    pub fn sample(&self, p_ref: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+    pub fn sample(&self, p_ref: Vec3, n_ref: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
         if self.is_empty() {
             return None;
         }
-        let (i, pmf) = self.select(p_ref, u_light)?;
+        let (i, pmf) = self.select(p_ref, n_ref, u_light)?;
         let Some(l) = self.lights.get(i) else {
             if let Some(sl) = self.shapes.get(i - self.lights.len()) {
                 let ss = sl.sample(p_ref, u)?;
@@ -702,8 +708,8 @@ mod tests {
         for i in 0..n {
             for j in 0..n {
                 let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-                let s = set.sample(Vec3::ZERO, 0.5, u).expect("the light faces the point");
-                let pdf = set.pdf(0, Vec3::ZERO, s.p);
+                let s = set.sample(Vec3::ZERO, Vec3::Z, 0.5, u).expect("the light faces the point");
+                let pdf = set.pdf(0, Vec3::ZERO, Vec3::Z, s.p);
                 assert!((pdf - s.pdf).abs() <= 1e-4 * s.pdf, "pdf {pdf} against {}", s.pdf);
                 let e = (s.radiance.r * s.wi.z / s.pdf) as f64;
                 (sum, sum2) = (sum + e, sum2 + e * e);
@@ -716,5 +722,61 @@ mod tests {
         let tol = 4.0 * (var / m).sqrt();
         let exact = std::f64::consts::PI * f;
         assert!((mean - exact).abs() < tol, "E = {mean} against {exact} ± {tol}");
+    }
+
+    /// A small triangle light at `c` facing the origin.
+    fn facing_origin(c: Vec3) -> TriangleLight {
+        let n = -c.normalize();
+        let t = n.any_orthonormal_vector();
+        let b = n.cross(t);
+        let v = [c, c + 0.1 * t, c + 0.1 * b];
+        let area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length();
+        TriangleLight { v, n, area, radiance: Rgb::ONE, two_sided: false, parallelogram: false }
+    }
+
+    /// Irradiance at the origin of an upward surface from a cluster of 8
+    /// lights overhead and one of 8 near its horizon (3° up), both at
+    /// distance 10: given the surface normal, the light BVH picks the
+    /// grazing lights, which contribute little (cos 87°), less often. Same
+    /// mean (5 standard errors), and less than a quarter of the variance
+    /// without the normal (which picks both clusters equally: about 0.9 c²
+    /// against a few per cent of that when the probabilities follow the
+    /// cosine).
+    #[test]
+    fn receiver_normal_lowers_next_event_variance() {
+        let el = 3f32.to_radians();
+        let grazing = 10.0 * Vec3::new(el.cos(), 0.0, el.sin());
+        let lights: Vec<TriangleLight> = (0..8)
+            .flat_map(|k| {
+                let d = Vec3::new(0.0, 0.1 * k as f32 - 0.35, 0.0);
+                [facing_origin(Vec3::new(0.0, 0.0, 10.0) + d), facing_origin(grazing + d)]
+            })
+            .collect();
+        let set = LightSet::new(lights);
+        let estimate = |n: Vec3| {
+            let (mut sum, mut sum2, mut m) = (0.0f64, 0.0f64, 0.0f64);
+            for i in 0..4096u32 {
+                let h = |k: u32| {
+                    ((i.wrapping_mul(0x9e37_79b9) ^ k).wrapping_mul(0x85eb_ca6b) >> 8) as f32 / (1 << 24) as f32
+                };
+                let u_light = (i as f32 + 0.5) / 4096.0;
+                let e = match set.sample(Vec3::ZERO, n, u_light, Vec2::new(h(1), h(2))) {
+                    Some(s) => {
+                        assert!((set.pdf(s.light, Vec3::ZERO, n, s.p) - s.pdf).abs() <= 1e-3 * s.pdf);
+                        (s.radiance.r * s.wi.z.max(0.0) / s.pdf) as f64
+                    }
+                    None => 0.0,
+                };
+                (sum, sum2, m) = (sum + e, sum2 + e * e, m + 1.0);
+            }
+            let mean = sum / m;
+            (mean, sum2 / m - mean * mean, m)
+        };
+        let (m0, v0, n0) = estimate(Vec3::ZERO);
+        let (m1, v1, n1) = estimate(Vec3::Z);
+        eprintln!("without the normal: mean {m0:.6e} variance {v0:.3e}; with it: {m1:.6e}, {v1:.3e}");
+        let tol = 5.0 * (v0 / n0 + v1 / n1).sqrt();
+        assert!((m0 - m1).abs() < tol, "means {m0} and {m1} differ by more than {tol}");
+        assert!(v1 < 0.25 * v0, "variance with the normal {v1}, without {v0}");
     }
 }

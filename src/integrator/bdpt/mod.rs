@@ -20,7 +20,7 @@ use crate::camera::PerspectiveCamera;
 use crate::film::{Filter, SplatBuffer};
 use crate::geometry::intersect::{offset_ray_origin, spawn_ray_to};
 use crate::geometry::Ray;
-use crate::math::{Frame, Vec2};
+use crate::math::{Frame, Vec2, Vec3};
 use crate::sampler::{SampleStream, CAMERA_DIMENSIONS};
 use crate::spectrum::Rgb;
 
@@ -322,7 +322,7 @@ impl BdptIntegrator {
             stream.set_dimension(CAMERA_DIMENSIONS + (t as u32 - 2) * CAMERA_VERTEX_DIMS + 4);
             let u = stream.next_2d();
             let u_sel = stream.next_1d();
-            let Some(ls) = world.lights.sample(pt.p, u_sel, u) else { return Rgb::ZERO };
+            let Some(ls) = world.lights.sample(pt.p, Vec3::ZERO, u_sel, u) else { return Rgb::ZERO };
             let delta = world.lights.is_delta_position(ls.light);
             let mut v = Vertex::light(ls.light, ls.p, ls.n, ls.radiance * (1.0 / ls.pdf), 0.0, delta);
             v.pdf_fwd = v.pdf_light_origin(world, &pt);
