@@ -403,12 +403,23 @@ impl Bvh {
     /// `IDX` the [`LeafLayout::Indexed`] leaves.
     #[inline(always)]
     fn intersect_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.closest_by_axis::<AVX, IDX, _>(ray, t_max, |_, _, _, _| true)
+    }
+
+    /// The closest-hit traversal for `ray`'s dominant axis, candidates kept
+    /// by `accept(t, b1, b2, prim)`.
+    #[inline(always)]
+    fn closest_by_axis<const AVX: bool, const IDX: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        accept: F,
+    ) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
-        let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
-            0 => self.closest::<0, _, AVX, IDX>(&wr, ray, t_max, all),
-            1 => self.closest::<1, _, AVX, IDX>(&wr, ray, t_max, all),
-            _ => self.closest::<2, _, AVX, IDX>(&wr, ray, t_max, all),
+            0 => self.closest::<0, _, AVX, IDX>(&wr, ray, t_max, accept),
+            1 => self.closest::<1, _, AVX, IDX>(&wr, ray, t_max, accept),
+            _ => self.closest::<2, _, AVX, IDX>(&wr, ray, t_max, accept),
         }
     }
 
@@ -469,18 +480,10 @@ impl Bvh {
         mut accept: impl FnMut(&Hit) -> bool,
     ) -> Option<Hit> {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
-        let wr = WatertightRay::new(ray);
         if self.leaves.layout == LeafLayout::Indexed {
-            return match wr.kz {
-                0 => self.closest::<0, _, AVX, true>(&wr, ray, t_max, accept),
-                1 => self.closest::<1, _, AVX, true>(&wr, ray, t_max, accept),
-                _ => self.closest::<2, _, AVX, true>(&wr, ray, t_max, accept),
-            };
-        }
-        match wr.kz {
-            0 => self.closest::<0, _, AVX, false>(&wr, ray, t_max, accept),
-            1 => self.closest::<1, _, AVX, false>(&wr, ray, t_max, accept),
-            _ => self.closest::<2, _, AVX, false>(&wr, ray, t_max, accept),
+            self.closest_by_axis::<AVX, true, _>(ray, t_max, accept)
+        } else {
+            self.closest_by_axis::<AVX, false, _>(ray, t_max, accept)
         }
     }
 
@@ -517,18 +520,10 @@ impl Bvh {
         mut accept: impl FnMut(&Hit) -> bool,
     ) -> bool {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
-        let wr = WatertightRay::new(ray);
         if self.leaves.layout == LeafLayout::Indexed {
-            return match wr.kz {
-                0 => self.any::<0, _, AVX, true>(&wr, ray, t_max, accept),
-                1 => self.any::<1, _, AVX, true>(&wr, ray, t_max, accept),
-                _ => self.any::<2, _, AVX, true>(&wr, ray, t_max, accept),
-            };
-        }
-        match wr.kz {
-            0 => self.any::<0, _, AVX, false>(&wr, ray, t_max, accept),
-            1 => self.any::<1, _, AVX, false>(&wr, ray, t_max, accept),
-            _ => self.any::<2, _, AVX, false>(&wr, ray, t_max, accept),
+            self.any_by_axis::<AVX, true, _>(ray, t_max, accept)
+        } else {
+            self.any_by_axis::<AVX, false, _>(ray, t_max, accept)
         }
     }
 
@@ -564,12 +559,23 @@ impl Bvh {
     /// `IDX` the [`LeafLayout::Indexed`] leaves.
     #[inline(always)]
     fn occluded_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> bool {
+        self.any_by_axis::<AVX, IDX, _>(ray, t_max, |_, _, _, _| true)
+    }
+
+    /// The any-hit traversal for `ray`'s dominant axis, candidates kept by
+    /// `accept(t, b1, b2, prim)`.
+    #[inline(always)]
+    fn any_by_axis<const AVX: bool, const IDX: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        accept: F,
+    ) -> bool {
         let wr = WatertightRay::new(ray);
-        let all = |_: f32, _: f32, _: f32, _: u32| true;
         match wr.kz {
-            0 => self.any::<0, _, AVX, IDX>(&wr, ray, t_max, all),
-            1 => self.any::<1, _, AVX, IDX>(&wr, ray, t_max, all),
-            _ => self.any::<2, _, AVX, IDX>(&wr, ray, t_max, all),
+            0 => self.any::<0, _, AVX, IDX>(&wr, ray, t_max, accept),
+            1 => self.any::<1, _, AVX, IDX>(&wr, ray, t_max, accept),
+            _ => self.any::<2, _, AVX, IDX>(&wr, ray, t_max, accept),
         }
     }
 

@@ -183,26 +183,25 @@ impl LightSet {
             };
             let mut i = 0;
             while i < shape.mesh.len() {
-                let v = shape.mesh.triangle(i);
                 let (n, area) = shape.mesh.front_normal(i);
                 if !(area > 0.0) || n == Vec3::ZERO {
                     prim_light.push(u32::MAX);
                     i += 1;
                     continue;
                 }
-                let quad = (i + 1 < shape.mesh.len()).then(|| parallelogram(&shape.mesh, i)).flatten();
-                let covered = if quad.is_some() { 2 } else { 1 };
-                let mut light = quad.unwrap_or(TriangleLight {
+                let (v, area, is_quad, covered) = match parallelogram(&shape.mesh, i, n, area) {
+                    Some((v, area)) => (v, area, true, 2),
+                    None => (shape.mesh.triangle(i), area, false, 1),
+                };
+                prim_light.extend(std::iter::repeat_n(lights.len() as u32, covered));
+                lights.push(TriangleLight {
                     v,
                     n,
                     area,
-                    radiance: Rgb::ZERO,
-                    two_sided: false,
-                    parallelogram: false,
+                    radiance: e.radiance,
+                    two_sided: e.two_sided,
+                    parallelogram: is_quad,
                 });
-                (light.radiance, light.two_sided) = (e.radiance, e.two_sided);
-                prim_light.extend(std::iter::repeat_n(lights.len() as u32, covered));
-                lights.push(light);
                 tri_alpha.push(shape.alpha.min(1.0));
                 i += covered;
             }
@@ -578,15 +577,16 @@ impl LightSet {
     }
 }
 
-/// Triangles `i` and `i + 1` of `mesh` as one parallelogram light (radiance
-/// unset), when they share an edge, face the same way and their four
-/// corners form a parallelogram (the fourth corner within 1e-5 of the edge
-/// lengths of where it should be): the usual split of a quad. Sampling the
-/// parallelogram by area is sampling the two triangles' union by area, with
-/// one light instead of two to choose between.
-fn parallelogram(mesh: &crate::geometry::TriangleMesh, i: usize) -> Option<TriangleLight> {
-    let (t, u) = (mesh.indices[i], mesh.indices[i + 1]);
-    let ((n, a1), (n2, a2)) = (mesh.front_normal(i), mesh.front_normal(i + 1));
+/// Triangles `i` and `i + 1` of `mesh` as one parallelogram light: its
+/// corners (`TriangleLight::v`) and area, when the two share an edge, face
+/// the same way and their four corners form a parallelogram (the fourth
+/// corner within 1e-5 of the edge lengths of where it should be): the usual
+/// split of a quad. `(n, area)` is triangle `i`'s front normal and area.
+/// Sampling the parallelogram by area is sampling the two triangles' union
+/// by area, with one light instead of two to choose between.
+fn parallelogram(mesh: &crate::geometry::TriangleMesh, i: usize, n: Vec3, area: f32) -> Option<([Vec3; 3], f32)> {
+    let (&t, &u) = (mesh.indices.get(i)?, mesh.indices.get(i + 1)?);
+    let (n2, a2) = mesh.front_normal(i + 1);
     if !(a2 > 0.0) || n.dot(n2) < 1.0 - 1e-6 {
         return None;
     }
@@ -601,18 +601,9 @@ fn parallelogram(mesh: &crate::geometry::TriangleMesh, i: usize) -> Option<Trian
     let at = |v: u32| mesh.positions.get(v as usize).copied();
     let (r, p, q, s) = (at(t[k])?, at(p)?, at(q)?, at(s)?);
     let tol = 1e-5 * ((p - r).length() + (q - r).length());
-    ((s - (p + q - r)).length() <= tol).then_some(TriangleLight {
-        v: [r, p, q],
-        n,
-        area: a1 + a2,
-        radiance: Rgb::ZERO,
-        two_sided: false,
-        parallelogram: true,
-    })
+    ((s - (p + q - r)).length() <= tol).then_some(([r, p, q], area + a2))
 }
 
-/// Radius of the bounding sphere of all shape vertices, instances included
-/// (0 without geometry).
 fn scene_radius(scene: &Scene) -> f32 {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -671,22 +662,28 @@ mod tests {
         mesh(p, vec![[0, 1, 2], [0, 2, 3]])
     }
 
+    /// The mesh's first two triangles as a parallelogram light of radiance 1.
+    fn quad_light(m: &TriangleMesh) -> Option<TriangleLight> {
+        let (n, area) = m.front_normal(0);
+        let (v, area) = parallelogram(m, 0, n, area)?;
+        Some(TriangleLight { v, n, area, radiance: Rgb::ONE, two_sided: false, parallelogram: true })
+    }
+
     #[test]
     fn quad_halves_are_one_parallelogram_light() {
-        let m = quad(1.0, 0.0);
-        let l = parallelogram(&m, 0).expect("a rectangle split in two");
+        let l = quad_light(&quad(1.0, 0.0)).expect("a rectangle split in two");
         assert!((l.area - 2.0).abs() < 1e-6 && (l.n - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
         let (lo, hi) = l.bounds();
         assert_eq!((lo, hi), (Vec3::new(0.0, 0.0, 1.0), Vec3::new(2.0, 1.0, 1.0)));
         // A trapezoid is not a parallelogram; nor are triangles without a
         // shared edge, or facing opposite ways.
-        assert!(parallelogram(&quad(1.0, 0.3), 0).is_none());
+        assert!(quad_light(&quad(1.0, 0.3)).is_none());
         let mut p = quad(1.0, 0.0).positions;
         p.extend([Vec3::new(5.0, 0.0, 1.0), Vec3::new(5.0, 1.0, 1.0)]);
         let apart = mesh(p, vec![[0, 1, 2], [3, 5, 4]]);
-        assert!(parallelogram(&apart, 0).is_none());
+        assert!(quad_light(&apart).is_none());
         let flipped = mesh(quad(1.0, 0.0).positions, vec![[0, 1, 2], [0, 3, 2]]);
-        assert!(parallelogram(&flipped, 0).is_none());
+        assert!(quad_light(&flipped).is_none());
     }
 
     /// Next-event estimates of the irradiance under the light, `L cos / pdf`
@@ -700,9 +697,7 @@ mod tests {
         let f = (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
             + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan())
             / (2.0 * std::f64::consts::PI);
-        let mut l = parallelogram(&quad(1.0, 0.0), 0).unwrap();
-        l.radiance = Rgb::ONE;
-        let set = LightSet::new(vec![l]);
+        let set = LightSet::new(vec![quad_light(&quad(1.0, 0.0)).unwrap()]);
         let n = 64;
         let (mut sum, mut sum2) = (0.0f64, 0.0f64);
         for i in 0..n {
