@@ -31,12 +31,19 @@ fi
 # by default, which fail with "Cannot select ... fminimum"): `apt-get install libllvm19`.
 if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
     for lib in $(ls -v /usr/lib/x86_64-linux-gnu/libLLVM-[0-9]*.so /usr/lib/llvm-*/lib/libLLVM*.so 2>/dev/null | sort -V -r); do
-        v="$(basename "$lib" | grep -o '[0-9][0-9]*' | head -1)"
+        # `|| true`: a name without a version (libLLVM.so) must not end the
+        # script under `pipefail`.
+        v="$(basename "$lib" | grep -o '[0-9][0-9]*' | head -1 || true)"
         if [ "${v:-0}" -ge 16 ]; then
             export DRJIT_LIBLLVM_PATH="$lib"
             break
         fi
     done
+    if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
+        echo "compare-mitsuba.sh: no libLLVM >= 16 found for Mitsuba's llvm_ad_rgb variant;" \
+            "install one (apt-get install libllvm19) or set DRJIT_LIBLLVM_PATH" >&2
+        exit 2
+    fi
 fi
 
 eclat="$repo/target/release/eclat"
