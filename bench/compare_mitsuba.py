@@ -20,6 +20,10 @@ renderers therefore render copies of their scene files with a 0.5-pixel box
 filter (written to the temporary directory); `--filter scene` keeps the
 files' tent filter.
 
+Eclat runs twice per round: with its defaults, and with `--rr-depth 1`
+(pbrt-v4's Russian roulette, from the second scattering event), which is
+cheaper per sample and noisier; the table has a row for each.
+
 Equal-time error: Eclat is rendered again with the spp that fits into each
 Mitsuba variant's median render time (spp scaled by the time ratio, at least
 1), and its relative MSE at that budget is measured, not extrapolated.
@@ -54,9 +58,9 @@ print(json.dumps({"load": t1 - t0, "render": t2 - t1, "write": t3 - t2}))
 """
 
 
-def run_eclat(eclat, scene, res, spp, max_depth, threads, out):
+def run_eclat(eclat, scene, res, spp, max_depth, threads, out, extra=()):
     cmd = [eclat, "render", scene, "--resolution", f"{res}x{res}", "--spp", str(spp),
-           "--max-depth", str(max_depth), "--threads", str(threads), "-o", out, "--no-png", "-q"]
+           "--max-depth", str(max_depth), "--threads", str(threads), "-o", out, "--no-png", "-q", *extra]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
@@ -116,7 +120,10 @@ def main():
         pbrt, xml = box_filter_copies(pbrt, xml, tmp)
     variants = ["scalar_rgb", "llvm_ad_rgb"]
     res, spp, md, th = a.resolution, a.spp, a.maxdepth, a.threads
-    out = {"eclat": os.path.join(tmp, "eclat.exr")}
+    # Eclat twice: its defaults, and with pbrt-v4's Russian roulette (from the
+    # second scattering event), cheaper per sample and noisier.
+    eclats = {"eclat": [], "eclat-rr1": ["--rr-depth", "1"]}
+    out = {k: os.path.join(tmp, f"{k}.exr") for k in eclats}
     out.update({v: os.path.join(tmp, f"mitsuba-{v}.exr") for v in variants})
 
     # Warm-up (page cache, LLVM kernel cache); not timed.
@@ -127,9 +134,10 @@ def main():
     wall = {k: [] for k in out}
     render = {k: [] for k in out}
     for r in range(a.rounds):
-        t = run_eclat(a.eclat, pbrt, res, spp, md, th, out["eclat"])
-        wall["eclat"].append(t)
-        render["eclat"].append(t)
+        for k, extra in eclats.items():
+            t = run_eclat(a.eclat, pbrt, res, spp, md, th, out[k], extra)
+            wall[k].append(t)
+            render[k].append(t)
         for v in variants:
             w, rt = run_mitsuba(a.python, v, xml, res, spp, md + 1, th, out[v])
             wall[v].append(w)
@@ -142,11 +150,12 @@ def main():
 
     # Equal time: Eclat with the spp that fits each Mitsuba variant's render time.
     eq = {}
-    for v in variants:
-        spp_eq = max(1, int(spp * med_render[v] / med_wall["eclat"]))
-        p = os.path.join(tmp, f"eclat-eqtime-{v}.exr")
-        t = run_eclat(a.eclat, pbrt, res, spp_eq, md, th, p)
-        eq[v] = {"spp": spp_eq, "time": t, "rel_mse": rel_mse(a.eclat, p, ref)["relative_mse"]}
+    for k, extra in eclats.items():
+        for v in variants:
+            spp_eq = max(1, int(spp * med_render[v] / med_wall[k]))
+            p = os.path.join(tmp, f"{k}-eqtime-{v}.exr")
+            t = run_eclat(a.eclat, pbrt, res, spp_eq, md, th, p, extra)
+            eq[(k, v)] = {"spp": spp_eq, "time": t, "rel_mse": rel_mse(a.eclat, p, ref)["relative_mse"]}
 
     samples = res * res * spp
     print()
@@ -157,29 +166,30 @@ def main():
     print("| renderer | process time | render time | samples/s | Eclat time / this | rel. MSE vs Tungsten |")
     print("|---|---|---|---|---|---|")
     for k in out:
-        name = "Eclat" if k == "eclat" else f"Mitsuba 3.9.1 `{k}`"
+        name = {"eclat": "Eclat", "eclat-rr1": "Eclat `--rr-depth 1`"}.get(k, f"Mitsuba 3.9.1 `{k}`")
         ratio = med_wall["eclat"] / med_render[k]
         print(f"| {name} | {med_wall[k]:.2f} s | {med_render[k]:.2f} s | {samples / med_render[k] / 1e6:.2f} M "
               f"| {ratio:.2f} | {err[k]:.5f} |")
     print()
     print("Equal-time error (Eclat re-rendered with the spp that fits the Mitsuba variant's render time):")
     print()
-    print("| budget | Eclat spp | Eclat time | Eclat rel. MSE | Mitsuba rel. MSE | Eclat lower |")
-    print("|---|---|---|---|---|---|")
-    for v in variants:
-        e = eq[v]
-        print(f"| Mitsuba `{v}` render time {med_render[v]:.2f} s | {e['spp']} | {e['time']:.2f} s "
-              f"| {e['rel_mse']:.5f} | {err[v]:.5f} | {'yes' if e['rel_mse'] < err[v] else 'no'} |")
+    print("| Eclat | budget | Eclat spp | Eclat time | Eclat rel. MSE | Mitsuba rel. MSE | Eclat lower |")
+    print("|---|---|---|---|---|---|---|")
+    for (k, v), e in eq.items():
+        print(f"| {' '.join(eclats[k]) or 'defaults'} | Mitsuba `{v}` render time {med_render[v]:.2f} s | {e['spp']} "
+              f"| {e['time']:.2f} s | {e['rel_mse']:.5f} | {err[v]:.5f} | {'yes' if e['rel_mse'] < err[v] else 'no'} |")
     print()
-    print("Targets: Eclat process time <= 0.5x scalar_rgb render time: "
-          f"{'met' if med_wall['eclat'] <= 0.5 * med_render['scalar_rgb'] else 'NOT met'}; "
-          "<= 1.0x llvm_ad_rgb render time: "
-          f"{'met' if med_wall['eclat'] <= med_render['llvm_ad_rgb'] else 'NOT met'}; "
-          "error at equal spp no worse than both: "
-          f"{'met' if err['eclat'] <= min(err[v] for v in variants) else 'NOT met'}.")
+    for k in eclats:
+        met = lambda ok: "met" if ok else "NOT met"
+        print(f"Targets, Eclat {' '.join(eclats[k]) or 'defaults'}: process time <= 0.5x scalar_rgb render time: "
+              f"{met(med_wall[k] <= 0.5 * med_render['scalar_rgb'])}; "
+              f"<= 1.0x llvm_ad_rgb render time: {met(med_wall[k] <= med_render['llvm_ad_rgb'])}; "
+              f"error at equal spp no worse than both: {met(err[k] <= min(err[v] for v in variants))}; "
+              f"lower error at equal time than both: {met(all(eq[(k, v)]['rel_mse'] < err[v] for v in variants))}.")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"wall": wall, "render": render, "rel_mse": err, "equal_time": eq}, f, indent=1)
+            json.dump({"wall": wall, "render": render, "rel_mse": err,
+                       "equal_time": {f"{k} {v}": e for (k, v), e in eq.items()}}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,13 @@ use eclat::render::{render, NoProgress, RenderOptions};
 use eclat::scene::{IntegratorKind, SamplerKind};
 
 fn check(rho: f32, le: f32, max_depth: u32, kind: IntegratorKind, sampler: SamplerKind, expected: f64) {
+    check_rr(rho, le, max_depth, kind, sampler, eclat::scene::DEFAULT_RR_DEPTH, expected)
+}
+
+fn check_rr(rho: f32, le: f32, max_depth: u32, kind: IntegratorKind, sampler: SamplerKind, rr: u32, expected: f64) {
     let mut scene = furnace_scene(rho, le, 32, 16, max_depth, 2);
     scene.integrator.kind = kind;
+    scene.integrator.rr_depth = rr;
     scene.sampler.kind = sampler;
     let (film, _) = render(&scene, &RenderOptions::full(&scene), &NoProgress);
     let img = film.resolve();
@@ -46,6 +51,17 @@ fn path_with_maxdepth_k_gives_truncated_series() {
         for k in [0u32, 1, 2, 5] {
             check(0.7, 2.0, k, IntegratorKind::Path, sampler, series(0.7, 2.0, k));
         }
+    }
+}
+
+/// Russian roulette is unbiased wherever it starts: from the first
+/// scattering event, pbrt-v4's second, the default, or never within the
+/// truncated depth (the series up to 6 reflections, and unbounded).
+#[test]
+fn path_roulette_start_keeps_the_series() {
+    for rr in [0u32, 1, 5, 1000] {
+        check_rr(0.7, 2.0, 6, IntegratorKind::Path, SamplerKind::Sobol, rr, series(0.7, 2.0, 6));
+        check_rr(0.8, 1.0, 100_000, IntegratorKind::Path, SamplerKind::Independent, rr, 1.0 / (1.0 - 0.8));
     }
 }
 

@@ -206,7 +206,7 @@ fn cornell_box_radiosity_agrees_with_path_tracer_per_surface() {
         1e-5,
     );
     let world = World::new(&scene);
-    let pt = PathIntegrator { max_depth: 65 };
+    let pt = PathIntegrator { max_depth: 65, rr_depth: eclat::scene::DEFAULT_RR_DEPTH };
     for (si, shape) in scene.shapes.iter().enumerate() {
         if shape.emission.is_some() {
             continue;

@@ -228,7 +228,10 @@ fn print_text(scene: &Scene, name: &str, s: &Summary) {
         f.crop_window[3]
     );
     println!("sampler: {:?}, {} spp, seed {}", scene.sampler.kind, scene.sampler.spp, scene.sampler.seed);
-    println!("integrator: {:?}, maxdepth {}", scene.integrator.kind, scene.integrator.max_depth);
+    println!(
+        "integrator: {:?}, maxdepth {}, rrdepth {}",
+        scene.integrator.kind, scene.integrator.max_depth, scene.integrator.rr_depth
+    );
     println!("mesh memory: {} (approx.)", human(s.memory));
     if !scene.textures.is_empty() {
         let by_class: Vec<String> = s.textures_by_class.iter().map(|(t, n)| format!("{t} {n}")).collect();

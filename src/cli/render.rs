@@ -51,6 +51,10 @@ pub struct RenderArgs {
     /// Maximum number of scattering events (pbrt `maxdepth`).
     #[arg(long)]
     pub max_depth: Option<u32>,
+    /// Scattering events before Russian roulette may end a path (the scene's
+    /// `rrdepth`, default 3; pbrt-v4's own roulette is 1).
+    #[arg(long)]
+    pub rr_depth: Option<u32>,
     /// Image size, e.g. 512x512 (overrides the film).
     #[arg(long, value_parser = parse_resolution)]
     pub resolution: Option<(u32, u32)>,
@@ -163,6 +167,9 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     if let Some(d) = a.max_depth {
         scene.integrator.max_depth = d;
     }
+    if let Some(d) = a.rr_depth {
+        scene.integrator.rr_depth = d;
+    }
     if let Some((w, h)) = a.resolution {
         scene.film.xresolution = w;
         scene.film.yresolution = h;
@@ -228,13 +235,14 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         write_outputs(&film, &output, a.exposure, !a.no_png).map_err(write_err)?;
     }
     eprintln!(
-        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}; BVH {}{}) -> {}",
+        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {} rrdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}; BVH {}{}) -> {}",
         bounds.width(),
         bounds.height(),
         options.samples.len(),
         threads,
         scene.integrator.kind,
         scene.integrator.max_depth,
+        scene.integrator.rr_depth,
         stats.render_time.as_secs_f64(),
         stats.build_time.as_secs_f64(),
         t_start.elapsed().as_secs_f64(),

@@ -60,9 +60,13 @@ impl Integrator {
     /// Builds the integrator the settings ask for.
     pub fn new(settings: &IntegratorSettings) -> Integrator {
         match settings.kind {
-            IntegratorKind::Path => Integrator::Path(PathIntegrator { max_depth: settings.max_depth }),
+            IntegratorKind::Path => {
+                Integrator::Path(PathIntegrator { max_depth: settings.max_depth, rr_depth: settings.rr_depth })
+            }
             IntegratorKind::Direct => Integrator::Direct(DirectIntegrator),
-            IntegratorKind::Bdpt => Integrator::Bdpt(BdptIntegrator { max_depth: settings.max_depth }),
+            IntegratorKind::Bdpt => {
+                Integrator::Bdpt(BdptIntegrator { max_depth: settings.max_depth, rr_depth: settings.rr_depth })
+            }
         }
     }
 
@@ -86,7 +90,9 @@ impl Integrator {
         match self {
             Integrator::Path(p) => p.li(world, ray, stream, layers, rays),
             Integrator::Direct(d) => d.li(world, ray, stream, layers, rays),
-            Integrator::Bdpt(b) => PathIntegrator { max_depth: b.max_depth }.li(world, ray, stream, layers, rays),
+            Integrator::Bdpt(b) => {
+                PathIntegrator { max_depth: b.max_depth, rr_depth: b.rr_depth }.li(world, ray, stream, layers, rays)
+            }
         }
     }
 

@@ -18,6 +18,9 @@ pub(crate) const MAX_SKIPS: u32 = 256;
 pub struct PathIntegrator {
     /// Maximum number of scattering events.
     pub max_depth: u32,
+    /// Scattering events before Russian roulette may end the path (see
+    /// [`crate::scene::IntegratorSettings::rr_depth`]).
+    pub rr_depth: u32,
 }
 
 /// The state of one path between two ray casts: what [`PathIntegrator::li`]
@@ -209,7 +212,7 @@ impl PathIntegrator {
 
         // Russian roulette (unbiased: survivors are reweighted by 1/(1-q)).
         let m = st.beta.max_component() * st.eta_scale;
-        if m < 1.0 && depth > 1 {
+        if m < 1.0 && depth > self.rr_depth {
             let q = (1.0 - m).max(0.0);
             if u_rr < q {
                 return false;

@@ -126,7 +126,7 @@ pub fn render_world_isa(
     if let Integrator::Bdpt(b) = integrator {
         // Light subpaths start only on lights that can emit sampled rays.
         if !world.lights.supports_emission() {
-            integrator = Integrator::Path(PathIntegrator { max_depth: b.max_depth });
+            integrator = Integrator::Path(PathIntegrator { max_depth: b.max_depth, rr_depth: b.rr_depth });
         }
     }
     let splats = matches!(integrator, Integrator::Bdpt(_)).then(|| SplatBuffer::for_film(&film));

@@ -248,7 +248,21 @@ pub struct IntegratorSettings {
     pub max_depth: u32,
     /// How next-event estimation picks a light (pbrt `lightsampler`).
     pub light_sampler: LightSamplerKind,
+    /// Scattering events a path tracer's path makes before Russian roulette
+    /// may end it (Eclat's `rrdepth`, Mitsuba's `rr_depth`; default
+    /// [`DEFAULT_RR_DEPTH`]). pbrt-v4 roulettes from the second event on,
+    /// which is `1` here.
+    pub rr_depth: u32,
 }
+
+/// Default [`IntegratorSettings::rr_depth`]. Roulette ends paths early to
+/// save rays, but every path it ends adds variance. Measured on the shared
+/// Cornell box at equal render time (`README.md`, "Russian roulette"):
+/// relative MSE against the reference 0.00413 with 3, against 0.00436 with
+/// pbrt-v4's 1 and 0.00448 with 5 at a 1 s budget; 0.00134 with 3, against
+/// 0.00144 with 1 and 0.00132 with 5 at 5 s. Three is the best or close to
+/// it at both.
+pub const DEFAULT_RR_DEPTH: u32 = 3;
 
 /// Light selection for next-event estimation (pbrt `lightsampler`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -280,7 +294,12 @@ impl Default for SamplerSettings {
 
 impl Default for IntegratorSettings {
     fn default() -> Self {
-        IntegratorSettings { kind: IntegratorKind::Path, max_depth: 5, light_sampler: LightSamplerKind::Bvh }
+        IntegratorSettings {
+            kind: IntegratorKind::Path,
+            max_depth: 5,
+            light_sampler: LightSamplerKind::Bvh,
+            rr_depth: DEFAULT_RR_DEPTH,
+        }
     }
 }
 

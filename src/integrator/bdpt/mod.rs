@@ -35,6 +35,10 @@ const LIGHT_VERTEX_DIMS: u32 = 4;
 pub struct BdptIntegrator {
     /// Maximum number of scattering events of a full path.
     pub max_depth: u32,
+    /// [`crate::scene::IntegratorSettings::rr_depth`] of the path tracer
+    /// that stands in for BDPT without a film or without emitting lights.
+    /// The subpaths' own roulette starts after two bounces either way.
+    pub rr_depth: u32,
 }
 
 /// Per-thread buffers for the two subpaths (no allocation per sample).

@@ -9,6 +9,7 @@ use super::{transform, Loc, Result};
 use crate::math::Vec2;
 use crate::scene::{
     CameraDesc, FilmSettings, FilterDesc, IntegratorKind, IntegratorSettings, LightSamplerKind, SamplerKind,
+    DEFAULT_RR_DEPTH,
 };
 
 /// A positive `integer` parameter.
@@ -241,6 +242,13 @@ impl Builder {
                 u32::try_from(v).map_err(|_| l.error(format!("\"maxdepth\" must not be negative, got {v}")))?
             }
         };
+        // Not a pbrt-v4 parameter: Eclat's own (see `IntegratorSettings::rr_depth`).
+        let rr_depth = match p.int_opt("rrdepth")? {
+            None => DEFAULT_RR_DEPTH,
+            Some((v, l)) => {
+                u32::try_from(v).map_err(|_| l.error(format!("\"rrdepth\" must not be negative, got {v}")))?
+            }
+        };
         if let Some((true, l)) = p.bool_opt("regularize")? {
             self.warn(&l, "\"regularize\" is not supported; ignored");
         }
@@ -271,7 +279,7 @@ impl Builder {
             p.mark_all_used();
         }
         p.report_unused(&mut self.warnings);
-        self.integrator = IntegratorSettings { kind, max_depth, light_sampler };
+        self.integrator = IntegratorSettings { kind, max_depth, light_sampler, rr_depth };
         Ok(())
     }
 

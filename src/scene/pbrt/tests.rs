@@ -98,6 +98,16 @@ fn bdpt_integrator() {
 }
 
 #[test]
+fn roulette_depth_parameter() {
+    assert_eq!(ok(&scene("", TRI)).integrator.rr_depth, crate::scene::DEFAULT_RR_DEPTH);
+    let s = ok(&scene("Integrator \"path\" \"integer rrdepth\" 1\n", TRI));
+    assert_eq!(s.integrator.rr_depth, 1);
+    assert!(!has_warning(&s, "unused"), "{:?}", s.warnings);
+    let e = err(&scene("Integrator \"path\" \"integer rrdepth\" -2\n", TRI));
+    assert!(e.contains("t.pbrt:1:") && e.contains("\"rrdepth\" must not be negative, got -2"), "{e}");
+}
+
+#[test]
 fn film_sampler_integrator_filter() {
     let s = ok(&scene(
         "Film \"rgb\" \"integer xresolution\" 64 \"integer yresolution\" [32] \"string filename\" \"o.exr\"\n\
