@@ -14,6 +14,7 @@
 
 use super::Ray;
 use crate::math::{Vec3, Vec4};
+use glam::Vec3A;
 
 /// `gamma(n) = n u / (1 - n u)` with `u` the unit round-off of `f32`
 /// (Higham's error-bound constant, as in pbrt).
@@ -279,12 +280,13 @@ pub fn intersect_triangle(ray: &Ray, t_max: f32, v0: Vec3, v1: Vec3, v2: Vec3) -
 /// not as `o + t d` from a distant origin. A zero `ng` returns `p` unchanged.
 #[inline(always)]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
-    let n = unit_or_zero(ng);
-    if n == Vec3::ZERO {
+    // SIMD lanes, the same operations as the scalar code (see `spawn_ray_to`).
+    let n = unit_or_zero(ng.into());
+    if n == Vec3A::ZERO {
         return p;
     }
-    let n = if n.dot(w) < 0.0 { -n } else { n };
-    let off = n * offset_distance(p);
+    let n = if n.dot(w.into()) < 0.0 { -n } else { n };
+    let off = Vec3::from(n * offset_distance(p));
     let po = p + off;
     let away = |q: f32, o: f32| {
         if o > 0.0 {
@@ -317,8 +319,11 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
 /// end (`t_max = 1` for a point-light end).
 #[inline(always)]
 pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
-    let dist = offset_distance(p0.abs().max(p1.abs()));
-    let (n0, n1) = (unit_or_zero(n0), unit_or_zero(n1));
+    // In SIMD lanes (`Vec3A`): the same IEEE operations in the same order as
+    // scalar `Vec3` code, so the same ray bit for bit, in fewer instructions.
+    let (p0, p1) = (Vec3A::from(p0), Vec3A::from(p1));
+    let dist = OFFSET_REL * p0.abs().max(p1.abs()).max_element() + OFFSET_ABS;
+    let (n0, n1) = (unit_or_zero(n0.into()), unit_or_zero(n1.into()));
     let s0 = if n0.dot(p1 - p0) < 0.0 { -n0 } else { n0 };
     let mut o = p0 + s0 * dist;
     let s1 = if n1.dot(o - p1) < 0.0 { -n1 } else { n1 };
@@ -332,21 +337,21 @@ pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
     }
     let d = end - o;
     let len = d.length();
-    let t_max = if n1 == Vec3::ZERO {
+    let t_max = if n1 == Vec3A::ZERO {
         1.0
     } else if len > 0.0 {
         1.0 - (dist / len).min(0.25)
     } else {
         0.0
     };
-    (Ray::new(o, d), t_max)
+    (Ray::new(o.into(), d.into()), t_max)
 }
 
 /// `n.normalize_or_zero()`, skipping the square root and division when
 /// `|n|²` is exactly 1 (then the result is `n` itself, bit for bit): the
 /// normals passed in are usually normalised already.
 #[inline(always)]
-fn unit_or_zero(n: Vec3) -> Vec3 {
+fn unit_or_zero(n: Vec3A) -> Vec3A {
     if n.length_squared() == 1.0 {
         n
     } else {

@@ -18,6 +18,7 @@ use crate::math::{Mat3, Mat4, Vec2, Vec3};
 use crate::scene::{Scene, Shape};
 use crate::spectrum::Rgb;
 use crate::texture::TexCtx;
+use glam::Vec3A;
 
 /// One placed instance, with its transforms precomputed.
 #[derive(Clone, Copy, Debug)]
@@ -319,19 +320,28 @@ impl<'a> World<'a> {
         let s = self.shapes[shape as usize];
         let mesh = &s.mesh;
         let [ia, ib, ic] = mesh.indices[tri as usize];
-        let (a, b, c) = (mesh.positions[ia as usize], mesh.positions[ib as usize], mesh.positions[ic as usize]);
+        // In SIMD lanes (`Vec3A`): the same IEEE operations in the same
+        // order as the scalar `Vec3` code, so bit for bit the same record,
+        // in about half the instructions.
+        // One bounds check for the three indices (the per-vertex arrays are
+        // as long as `positions`, see `TriangleMesh`) instead of one per load.
+        let nv = mesh.positions.len();
+        assert!((ia.max(ib).max(ic) as usize) < nv, "triangle index out of range");
+        let v = |k: u32| Vec3A::from(mesh.positions[k as usize]);
+        let (a, b, c) = (v(ia), v(ib), v(ic));
         let b0 = 1.0 - b1 - b2;
         let p = a * b0 + b * b1 + c * b2;
         let mut ng = (b - a).cross(c - a).normalize_or_zero();
         let ns = if mesh.normals.is_empty() {
             ng
         } else {
-            let n = mesh.normals[ia as usize] * b0 + mesh.normals[ib as usize] * b1 + mesh.normals[ic as usize] * b2;
-            let n = n.normalize_or_zero();
+            let normals = &mesh.normals[..nv];
+            let n = |k: u32| Vec3A::from(normals[k as usize]);
+            let n = (n(ia) * b0 + n(ib) * b1 + n(ic) * b2).normalize_or_zero();
             if n.dot(ng) < 0.0 {
                 ng = -ng;
             }
-            if n == Vec3::ZERO {
+            if n == Vec3A::ZERO {
                 ng
             } else {
                 n
@@ -340,9 +350,20 @@ impl<'a> World<'a> {
         let uv = if mesh.uvs.is_empty() {
             Vec2::new(b1 + b2, b2)
         } else {
-            mesh.uvs[ia as usize] * b0 + mesh.uvs[ib as usize] * b1 + mesh.uvs[ic as usize] * b2
+            let uvs = &mesh.uvs[..nv];
+            uvs[ia as usize] * b0 + uvs[ib as usize] * b1 + uvs[ic as usize] * b2
         };
-        SurfaceHit { p, t, ng, ns, uv, prim, light: self.prim_light[prim as usize], shape, instance: u32::MAX }
+        SurfaceHit {
+            p: p.into(),
+            t,
+            ng: ng.into(),
+            ns: ns.into(),
+            uv,
+            prim,
+            light: self.prim_light[prim as usize],
+            shape,
+            instance: u32::MAX,
+        }
     }
 
     /// Full hit record from a candidate (`placement` = `u32::MAX` for the
