@@ -26,6 +26,7 @@ pub use shape::{ShapeLight, ShapeSample};
 
 use crate::math::sampling::uniform_triangle;
 use crate::math::{Vec2, Vec3};
+use glam::Vec3A;
 use crate::scene::{Scene, Surface};
 use crate::spectrum::Rgb;
 
@@ -52,11 +53,19 @@ impl TriangleLight {
     /// The point of the light at sample `u` in `[0,1)²`, uniform by area.
     #[inline(always)]
     pub fn point(&self, u: Vec2) -> Vec3 {
+        self.point_a(u).into()
+    }
+
+    /// [`TriangleLight::point`] in SIMD lanes (`Vec3A`: the same IEEE
+    /// operations in the same order, so the same point bit for bit).
+    #[inline(always)]
+    fn point_a(&self, u: Vec2) -> Vec3A {
+        let [a, b, c] = self.v.map(Vec3A::from);
         if self.parallelogram {
-            return self.v[0] + (self.v[1] - self.v[0]) * u.x + (self.v[2] - self.v[0]) * u.y;
+            return a + (b - a) * u.x + (c - a) * u.y;
         }
         let [b0, b1, b2] = uniform_triangle(u);
-        self.v[0] * b0 + self.v[1] * b1 + self.v[2] * b2
+        a * b0 + b * b1 + c * b2
     }
 
     /// The corners' bounds.
@@ -558,22 +567,24 @@ impl LightSet {
                 light: i as u32,
             });
         };
-        let p = l.point(u);
-        let d = p - p_ref;
+        // SIMD lanes, the same operations as scalar code (see `point_a`).
+        let p = l.point_a(u);
+        let d = p - Vec3A::from(p_ref);
         let dist2 = d.length_squared();
         if !(dist2 > 0.0) {
             return None;
         }
         let dist = dist2.sqrt();
         let wi = d / dist;
-        let cos = l.n.dot(-wi);
-        let radiance = l.radiance_toward(-wi);
+        // `radiance_toward(-wi)`, whose test is this cosine's sign.
+        let cos = Vec3A::from(l.n).dot(-wi);
+        let radiance = if l.two_sided || cos > 0.0 { l.radiance } else { Rgb::ZERO };
         if radiance.is_black() || cos == 0.0 {
             return None;
         }
         let pdf = pmf * dist2 / (cos.abs() * l.area);
         let radiance = radiance * self.alpha.get(i).copied().unwrap_or(1.0);
-        Some(LightSample { p, n: l.n, wi, dist, radiance, pdf, is_delta: false, light: i as u32 })
+        Some(LightSample { p: p.into(), n: l.n, wi: wi.into(), dist, radiance, pdf, is_delta: false, light: i as u32 })
     }
 }
 
