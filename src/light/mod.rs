@@ -26,9 +26,9 @@ pub use shape::{ShapeLight, ShapeSample};
 
 use crate::math::sampling::uniform_triangle;
 use crate::math::{Vec2, Vec3};
-use glam::Vec3A;
 use crate::scene::{Scene, Surface};
 use crate::spectrum::Rgb;
+use glam::Vec3A;
 
 /// One emissive triangle, or parallelogram.
 #[derive(Clone, Copy, Debug)]
