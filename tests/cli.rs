@@ -176,3 +176,25 @@ fn info_and_radiosity_handle_instances_and_spheres() {
     assert_eq!(code, 0, "{err}");
     assert!(dir.path().join("r.exr").exists());
 }
+
+/// Where Russian roulette starts: the scene's `rrdepth`, overridden by
+/// `--rr-depth`, shown by `info` and the summary line; a negative value is
+/// a usage error.
+#[test]
+fn roulette_depth_from_the_scene_and_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = MINI.replace("WorldBegin", "Integrator \"path\" \"integer rrdepth\" [2]\nWorldBegin");
+    let f = write(dir.path(), "rr.pbrt", &scene);
+    let (code, out, err) = eclat(&["info", &f, "--json"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["integrator"]["rr_depth"], 2);
+    let (code, _, err) = eclat(&["render", &f, "--spp", "1", "-q", "-o", "a.pfm"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("rrdepth 2"), "summary line: {err}");
+    let (code, _, err) = eclat(&["render", &f, "--spp", "1", "-q", "--rr-depth", "0", "-o", "b.pfm"], dir.path());
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("rrdepth 0"), "summary line: {err}");
+    let (code, _, err) = eclat(&["render", &f, "--rr-depth=-1", "-o", "c.pfm"], dir.path());
+    assert_eq!(code, 2, "negative --rr-depth is a usage error: {err}");
+}

@@ -167,6 +167,7 @@ fn print_json(scene: &Scene, name: &str, s: &Summary) {
         "integrator": {
             "kind": format!("{:?}", scene.integrator.kind),
             "max_depth": scene.integrator.max_depth,
+            "rr_depth": scene.integrator.rr_depth,
         },
         "mesh_memory_bytes": s.memory,
         "textures": {
