@@ -1,4 +1,5 @@
-//! End-to-end path-tracing throughput on the built-in Cornell box.
+//! End-to-end path-tracing throughput on the built-in Cornell box
+//! (`--rr-depth 1`).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use eclat::integrator::World;
@@ -11,6 +12,9 @@ fn bench_render(c: &mut Criterion) {
     scene.film.yresolution = 128;
     scene.sampler.spp = 8;
     scene.integrator.max_depth = 7;
+    // pbrt-v4's roulette, the workload this guard has timed since before the
+    // default changed to 3 (more rays per sample, fewer samples per second).
+    scene.integrator.rr_depth = 1;
     let world = World::new(&scene);
     let opts = RenderOptions::full(&scene);
     let mut g = c.benchmark_group("render");
