@@ -169,13 +169,18 @@ impl WatertightRay {
         // (whose errors only act through the spread of the z_i) and require
         // `t` to exceed it. Unlike pbrt-v4's bound this does not grow with
         // (distance / triangle size), which would drop small, distant hits.
-        let max_z = z0.abs().max(z1.abs()).max(z2.abs()) as f64;
-        let min_z = z0.min(z1).min(z2) as f64;
+        // No NaN reaches this point (a NaN z_i, x_i or y_i makes `t` NaN,
+        // rejected above), so plain comparisons give `f32::max`'s and
+        // `min`'s values without their NaN handling.
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let min = |a: f32, b: f32| if a < b { a } else { b };
+        let max_z = max(max(z0.abs(), z1.abs()), z2.abs()) as f64;
+        let min_z = min(min(z0, z1), z2) as f64;
         let delta_z = gamma(3) * max_z;
         if min_z <= delta_z {
             let ([x0, x1, x2], [y0, y1, y2]) = xy();
-            let max_x = x0.abs().max(x1.abs()).max(x2.abs()) as f64;
-            let max_y = y0.abs().max(y1.abs()).max(y2.abs()) as f64;
+            let max_x = max(max(x0.abs(), x1.abs()), x2.abs()) as f64;
+            let max_y = max(max(y0.abs(), y1.abs()), y2.abs()) as f64;
             let delta_x = gamma(5) * (max_x + self.adx as f64 * max_z);
             let delta_y = gamma(5) * (max_y + self.ady as f64 * max_z);
             let delta_e = 2.0 * (gamma(2) * max_x * max_y + delta_y * max_x + delta_x * max_y);
@@ -183,7 +188,7 @@ impl WatertightRay {
             if denom <= 0.0 {
                 return None;
             }
-            let max_zs = z0.max(z1).max(z2) as f64;
+            let max_zs = max(max(z0, z1), z2) as f64;
             let spread = max_zs - min_z + 2.0 * delta_z;
             let delta_t = delta_z + 3.0 * delta_e * spread / denom + gamma(1) * t as f64;
             if (t as f64) <= delta_t {
