@@ -2,6 +2,7 @@
 
 pub mod sampling;
 
+use glam::Vec3A;
 pub use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 
 /// An orthonormal basis around a normal `n`: local `z` is `n`.
@@ -15,6 +16,9 @@ pub struct Frame {
     pub t: Vec3,
     /// Local z axis (the normal).
     pub n: Vec3,
+    /// The axes' x, y and z components (`(s.x, t.x, n.x)`, ...): the
+    /// transposed basis, so [`Frame::to_local`] is three SIMD products.
+    cols: [Vec3A; 3],
 }
 
 impl Frame {
@@ -25,17 +29,22 @@ impl Frame {
         let b = n.x * n.y * a;
         let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
         let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
-        Frame { s, t, n }
+        let cols = [Vec3A::new(s.x, t.x, n.x), Vec3A::new(s.y, t.y, n.y), Vec3A::new(s.z, t.z, n.z)];
+        Frame { s, t, n, cols }
     }
-    /// World direction to local coordinates.
+    /// World direction to local coordinates: `(v·s, v·t, v·n)`, each lane
+    /// summed in the scalar dot product's order, so the same bits.
     #[inline]
     pub fn to_local(&self, v: Vec3) -> Vec3 {
-        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+        let [cx, cy, cz] = self.cols;
+        (cx * v.x + cy * v.y + cz * v.z).into()
     }
     /// Local direction to world coordinates.
     #[inline]
     pub fn to_world(&self, v: Vec3) -> Vec3 {
-        self.s * v.x + self.t * v.y + self.n * v.z
+        // In SIMD lanes: the same operations as on `Vec3`.
+        let a = |w: Vec3| Vec3A::from(w);
+        (a(self.s) * v.x + a(self.t) * v.y + a(self.n) * v.z).into()
     }
 }
 
