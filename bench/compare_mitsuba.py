@@ -179,8 +179,8 @@ def main():
         print(f"| {' '.join(eclats[k]) or 'defaults'} | Mitsuba `{v}` render time {med_render[v]:.2f} s | {e['spp']} "
               f"| {e['time']:.2f} s | {e['rel_mse']:.5f} | {err[v]:.5f} | {'yes' if e['rel_mse'] < err[v] else 'no'} |")
     print()
+    met = lambda ok: "met" if ok else "NOT met"
     for k in eclats:
-        met = lambda ok: "met" if ok else "NOT met"
         print(f"Targets, Eclat {' '.join(eclats[k]) or 'defaults'}: process time <= 0.5x scalar_rgb render time: "
               f"{met(med_wall[k] <= 0.5 * med_render['scalar_rgb'])}; "
               f"<= 1.0x llvm_ad_rgb render time: {met(med_wall[k] <= med_render['llvm_ad_rgb'])}; "

@@ -291,7 +291,7 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
         return p;
     }
     let n = if n.dot(w.into()) < 0.0 { -n } else { n };
-    let off = Vec3::from(n * offset_distance(p));
+    let off = Vec3::from(n * offset_distance(p.into()));
     let po = p + off;
     let away = |q: f32, o: f32| {
         if o > 0.0 {
@@ -327,7 +327,7 @@ pub fn spawn_ray_to(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> (Ray, f32) {
     // In SIMD lanes (`Vec3A`): the same IEEE operations in the same order as
     // scalar `Vec3` code, so the same ray bit for bit, in fewer instructions.
     let (p0, p1) = (Vec3A::from(p0), Vec3A::from(p1));
-    let dist = OFFSET_REL * p0.abs().max(p1.abs()).max_element() + OFFSET_ABS;
+    let dist = offset_distance(p0.abs().max(p1.abs()));
     let (n0, n1) = (unit_or_zero(n0.into()), unit_or_zero(n1.into()));
     let s0 = if n0.dot(p1 - p0) < 0.0 { -n0 } else { n0 };
     let mut o = p0 + s0 * dist;
@@ -366,8 +366,8 @@ fn unit_or_zero(n: Vec3A) -> Vec3A {
 
 /// The distance [`offset_ray_origin`] moves `p` (before the final ulp
 /// rounding); `p` may also be a componentwise bound of several points.
-#[inline]
-fn offset_distance(p: Vec3) -> f32 {
+#[inline(always)]
+fn offset_distance(p: Vec3A) -> f32 {
     OFFSET_REL * p.abs().max_element() + OFFSET_ABS
 }
 

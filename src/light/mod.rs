@@ -83,7 +83,14 @@ impl TriangleLight {
     /// Radiance leaving the light toward direction `w` (pointing away from it).
     #[inline]
     pub fn radiance_toward(&self, w: Vec3) -> Rgb {
-        if self.two_sided || self.n.dot(w) > 0.0 {
+        self.radiance_at_cos(self.n.dot(w))
+    }
+
+    /// [`TriangleLight::radiance_toward`] a direction whose cosine to the
+    /// light's normal is `cos`.
+    #[inline]
+    fn radiance_at_cos(&self, cos: f32) -> Rgb {
+        if self.two_sided || cos > 0.0 {
             self.radiance
         } else {
             Rgb::ZERO
@@ -576,9 +583,8 @@ impl LightSet {
         }
         let dist = dist2.sqrt();
         let wi = d / dist;
-        // `radiance_toward(-wi)`, whose test is this cosine's sign.
         let cos = Vec3A::from(l.n).dot(-wi);
-        let radiance = if l.two_sided || cos > 0.0 { l.radiance } else { Rgb::ZERO };
+        let radiance = l.radiance_at_cos(cos);
         if radiance.is_black() || cos == 0.0 {
             return None;
         }
