@@ -291,18 +291,71 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
         return p;
     }
     let n = if n.dot(w.into()) < 0.0 { -n } else { n };
-    let off = Vec3::from(n * offset_distance(p.into()));
-    let po = p + off;
-    let away = |q: f32, o: f32| {
-        if o > 0.0 {
-            q.next_up()
-        } else if o < 0.0 {
-            q.next_down()
-        } else {
-            q
-        }
-    };
-    Vec3::new(away(po.x, off.x), away(po.y, off.y), away(po.z, off.z))
+    let off = n * offset_distance(p.into());
+    ulp_away3(Vec3A::from(p) + off, off).into()
+}
+
+/// [`ulp_away`] on three lanes at once: SSE2 integer operations on x86-64
+/// (the same bits: a test checks), else lane by lane.
+#[inline(always)]
+#[allow(unsafe_code)]
+fn ulp_away3(q: Vec3A, o: Vec3A) -> Vec3A {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: SSE2 is part of the x86-64 baseline: every x86_64 CPU has it.
+        unsafe { ulp_away3_sse2(q, o) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec3A::new(ulp_away(q.x, o.x), ulp_away(q.y, o.y), ulp_away(q.z, o.z))
+    }
+}
+
+/// The SSE2 body of [`ulp_away3`] (inlined: SSE2 is the baseline).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+#[inline]
+fn ulp_away3_sse2(q: Vec3A, o: Vec3A) -> Vec3A {
+    use std::arch::x86_64::*;
+    let (qb, ob) = (_mm_castps_si128(q.into()), _mm_castps_si128(o.into()));
+    let blend = |m: __m128i, a: __m128i, b: __m128i| _mm_or_si128(_mm_and_si128(m, a), _mm_andnot_si128(m, b));
+    let sign = _mm_set1_epi32(i32::MIN);
+    let one = _mm_set1_epi32(1);
+    let magnitude = _mm_andnot_si128(sign, qb);
+    // All ones where `q` and `o` differ in sign (the step goes inward).
+    let inward = _mm_srai_epi32::<31>(_mm_xor_si128(qb, ob));
+    let stepped = _mm_add_epi32(qb, _mm_or_si128(inward, one));
+    let zero = _mm_cmpeq_epi32(magnitude, _mm_setzero_si128());
+    let bits = blend(zero, _mm_or_si128(_mm_and_si128(ob, sign), one), stepped);
+    let inf = _mm_set1_epi32(0x7f80_0000);
+    let movable = _mm_or_si128(_mm_cmplt_epi32(magnitude, inf), _mm_and_si128(_mm_cmpeq_epi32(magnitude, inf), inward));
+    // `o > 0 || o < 0`: false for zeros and NaN.
+    let ops: __m128 = o.into();
+    let nonzero = _mm_castps_si128(_mm_or_ps(_mm_cmplt_ps(ops, _mm_setzero_ps()), _mm_cmpgt_ps(ops, _mm_setzero_ps())));
+    Vec3A::from(_mm_castsi128_ps(blend(_mm_and_si128(movable, nonzero), bits, qb)))
+}
+
+/// `q.next_up()` when `o > 0`, `q.next_down()` when `o < 0`, else `q`: the
+/// same bits for every `q` (a test checks), computed on the integer bits with
+/// selects (`select_unpredictable`) instead of branches, since the sign of an
+/// offset is a coin toss (the branches were 5 % of a path tracer's
+/// mispredictions). A finite non-zero `q` steps its bit pattern by one (up in
+/// magnitude when it has `o`'s sign, down otherwise); a zero goes to the
+/// smallest subnormal with `o`'s sign; an infinity moves only inward (to
+/// `±f32::MAX`) and NaN not at all.
+#[cfg(any(test, not(target_arch = "x86_64")))]
+#[inline(always)]
+fn ulp_away(q: f32, o: f32) -> f32 {
+    use std::hint::select_unpredictable;
+    let (qb, ob) = (q.to_bits(), o.to_bits());
+    let sign = 0x8000_0000u32;
+    let magnitude = qb & !sign;
+    let outward = (qb ^ ob) & sign == 0;
+    let stepped = select_unpredictable(outward, qb.wrapping_add(1), qb.wrapping_sub(1));
+    let bits = select_unpredictable(magnitude == 0, (ob & sign) | 1, stepped);
+    let movable = magnitude < 0x7f80_0000 || (magnitude == 0x7f80_0000 && !outward);
+    let bits = select_unpredictable(o == 0.0 || o.is_nan() || !movable, qb, bits);
+    f32::from_bits(bits)
 }
 
 /// A shadow ray between two points: from surface point `p0` (normal `n0`) to
@@ -374,6 +427,63 @@ fn offset_distance(p: Vec3A) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ulp_away_is_next_up_or_down() {
+        let mut values = vec![
+            0.0f32,
+            -0.0,
+            f32::from_bits(1),
+            -f32::from_bits(1),
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            1.0,
+            -1.0,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            1e-30,
+            -3.5e12,
+        ];
+        // Random bit patterns (xorshift), NaNs and subnormals included.
+        let mut x = 0x1234_5678u32;
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            values.push(f32::from_bits(x));
+        }
+        for &q in &values {
+            for o in [1.0f32, -1.0, 0.0, -0.0, 1e-40, -1e-40, f32::INFINITY, f32::NEG_INFINITY, f32::NAN] {
+                let want = if o > 0.0 {
+                    q.next_up()
+                } else if o < 0.0 {
+                    q.next_down()
+                } else {
+                    q
+                };
+                let got = ulp_away(q, o);
+                let got3 = ulp_away3(Vec3A::new(q, 1.0, q), Vec3A::new(o, 0.0, -o));
+                let want_z = if o > 0.0 {
+                    q.next_down()
+                } else if o < 0.0 {
+                    q.next_up()
+                } else {
+                    q
+                };
+                let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+                assert!(same(got3.x, want) && got3.y == 1.0 && same(got3.z, want_z), "q {q:e} o {o:e}: {got3}");
+                assert!(
+                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                    "q {q:e} ({:#x}) o {o:e}: {got:e}, want {want:e}",
+                    q.to_bits()
+                );
+            }
+        }
+    }
 
     const A: Vec3 = Vec3::new(0.0, 0.0, 0.0);
     const B: Vec3 = Vec3::new(1.0, 0.0, 0.0);

@@ -53,8 +53,7 @@ impl DirectIntegrator {
         };
         let wo = -ray.d;
 
-        let inside = hit.ng.dot(wo) < 0.0;
-        let (ng, ns) = if inside { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+        let (inside, ng, ns) = hit.facing(wo);
         let frame = Frame::from_normal(ns);
         let wo_local = frame.to_local(wo);
         let bsdf = if inside { bsdf.flipped() } else { bsdf };

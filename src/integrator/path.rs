@@ -8,6 +8,7 @@ use crate::math::sampling::power_heuristic;
 use crate::math::{Frame, Vec2, Vec3};
 use crate::sampler::{SampleStream, CAMERA_DIMENSIONS, DIMENSIONS_PER_BOUNCE};
 use crate::spectrum::Rgb;
+use std::hint::select_unpredictable;
 
 /// Most `interface` surfaces one path may pass through.
 pub(crate) const MAX_SKIPS: u32 = 256;
@@ -157,8 +158,7 @@ impl PathIntegrator {
         let depth = st.depth;
 
         // Shading frame on the side the path arrives from.
-        let inside = hit.ng.dot(wo) < 0.0;
-        let (ng, ns) = if inside { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+        let (inside, ng, ns) = hit.facing(wo);
         let frame = Frame::from_normal(ns);
         let wo_local = frame.to_local(wo);
         // The frame faces the viewer; an interface seen from its back swaps sides.
@@ -211,14 +211,17 @@ impl PathIntegrator {
         st.prev_n = ns;
 
         // Russian roulette (unbiased: survivors are reweighted by 1/(1-q)).
+        // Whether it applies is selected, not branched on (a path-dependent
+        // coin toss for the predictor); without it `q = 0`, which no
+        // `u_rr >= 0` is below, and the weight is 1 (`x * 1 == x`), so only
+        // the termination itself is a branch.
         let m = st.beta.max_component() * st.eta_scale;
-        if m < 1.0 && depth > self.rr_depth {
-            let q = (1.0 - m).max(0.0);
-            if u_rr < q {
-                return false;
-            }
-            st.beta *= 1.0 / (1.0 - q);
+        let roulette = m < 1.0 && depth > self.rr_depth;
+        let q = select_unpredictable(roulette, (1.0 - m).max(0.0), 0.0);
+        if u_rr < q {
+            return false;
         }
+        st.beta *= select_unpredictable(roulette, 1.0 / (1.0 - q), 1.0);
         st.ray = Ray::new(offset_ray_origin(hit.p, ng, wi), wi);
         true
     }

@@ -95,6 +95,20 @@ pub struct SurfaceHit {
     pub instance: u32,
 }
 
+impl SurfaceHit {
+    /// The geometric and shading normals turned to the side `wo` leaves
+    /// from, and whether that is the back (`ng · wo < 0`). Negated by a
+    /// multiplication with a selected `±1` rather than a branch: which side
+    /// a path arrives from is often a coin toss (4 % of a path tracer's
+    /// mispredictions); `-1 · x` is `-x` bit for bit.
+    #[inline(always)]
+    pub fn facing(&self, wo: Vec3) -> (bool, Vec3, Vec3) {
+        let inside = self.ng.dot(wo) < 0.0;
+        let sign = std::hint::select_unpredictable(inside, -1.0, 1.0);
+        (inside, self.ng * sign, self.ns * sign)
+    }
+}
+
 /// pbrt-v4's `HashFloat(r.o, r.d)`: a deterministic value in `[0, 1)` per
 /// ray, compared against fractional alpha.
 #[inline]

@@ -2,6 +2,7 @@
 
 use super::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
+use std::hint::select_unpredictable;
 
 /// Concentric map of the unit square to the unit disk (Shirley & Chiu 1997).
 #[inline(always)]
@@ -13,13 +14,14 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
     // The angle is `phi` or `pi/2 - phi` with |phi| <= pi/4, so one short
     // polynomial pair replaces the general `cos`/`sin` (a libm call with
     // range reduction, 1 % of a path-traced sample).
-    if o.x.abs() > o.y.abs() {
-        let (s, c) = sin_cos_quarter((PI / 4.0) * (o.y / o.x));
-        o.x * Vec2::new(c, s)
-    } else {
-        let (s, c) = sin_cos_quarter((PI / 4.0) * (o.x / o.y));
-        o.y * Vec2::new(s, c)
-    }
+    // Selects (kept branch-free by `select_unpredictable`), not a branch: which of |x|, |y| is larger is a coin toss for
+    // random `u`, so a branch would be mispredicted half the time. The same
+    // operations on either side, so the same values.
+    let x_major = o.x.abs() > o.y.abs();
+    let (num, r) = select_unpredictable(x_major, (o.y, o.x), (o.x, o.y));
+    let (s, c) = sin_cos_quarter((PI / 4.0) * (num / r));
+    let (a, b) = select_unpredictable(x_major, (c, s), (s, c));
+    r * Vec2::new(a, b)
 }
 
 /// `(sin phi, cos phi)` for `|phi| <= pi/4`: Taylor polynomials to degree 9

@@ -192,8 +192,7 @@ impl BdptIntegrator {
                 break;
             }
             let wo = -ray.d;
-            let inside = hit.ng.dot(wo) < 0.0;
-            let (ng, ns) = if inside { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
+            let (inside, ng, ns) = hit.facing(wo);
             let bsdf = if inside { v.bsdf.flipped() } else { v.bsdf };
             let frame = Frame::from_normal(ns);
             let wo_l = frame.to_local(wo);
