@@ -132,8 +132,8 @@ fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
 ///
 /// Written with selects (`select_unpredictable`, which the compiler keeps
 /// branch-free) instead of a branch on `u < 0.5`, which a random `u`
-/// mispredicts half the time (a quarter of the film's cost per sample); the
-/// same operations on either side, so the same values.
+/// mispredicts about every other time (cachegrind: 37 % of its executions);
+/// the same operations on either side, so the same values.
 #[inline]
 fn sample_tent(u: f32, r: f32) -> f32 {
     let lower = u < 0.5;
