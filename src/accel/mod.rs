@@ -207,7 +207,17 @@ pub struct Bvh {
     /// layout. Read from here, it costs a field load per query instead of a
     /// `OnceLock` check.
     kernel: Kernel,
+    /// Closest-hit queries prefetch (vertex leaves of a large tree, see
+    /// [`PREFETCH_BYTES`]).
+    prefetch: bool,
 }
+
+/// Trees whose nodes and leaf blocks take at least this many bytes are
+/// traversed with software prefetches: a random ray into them waits on
+/// memory for most node and block fetches, and asking for all children the
+/// slab test kept at once overlaps those waits. Smaller trees stay in the
+/// caches, where the prefetches would only cost instructions.
+const PREFETCH_BYTES: usize = 4 << 20;
 
 /// A leaf of the traversal tree: a triangle block and the bit mask of the
 /// leaf's lanes in it (in slot order: ascending lanes are ascending slots).
@@ -351,6 +361,11 @@ impl Bvh {
         let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
         #[cfg(not(test))]
         let _ = triangle;
+        // Indexed leaves are not prefetched (their vertices are gathered
+        // from elsewhere).
+        let prefetch = wide.len() * std::mem::size_of::<wide::WideNode>()
+            + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
+            >= PREFETCH_BYTES;
         Bvh {
             sah: build::sah_cost(nodes),
             binary_nodes: nodes.len(),
@@ -370,6 +385,7 @@ impl Bvh {
                 (true, LeafLayout::Vertices) => Kernel::V3,
                 (true, LeafLayout::Indexed) => Kernel::V3Indexed,
             },
+            prefetch,
             leaves,
         }
     }
@@ -388,6 +404,9 @@ impl Bvh {
         }
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::V3 {
+            if self.prefetch {
+                return self.intersect_prefetch(ray, t_max);
+            }
             // SAFETY: the v3 kernels are chosen only when
             // `render::v3_enabled()` holds, which checked that the processor
             // has every feature the v3 copies are compiled with.
@@ -396,20 +415,24 @@ impl Bvh {
         if self.kernel != Kernel::Portable {
             return self.intersect_indexed(ray, t_max);
         }
-        self.intersect_isa::<false, false>(ray, t_max)
+        if self.prefetch {
+            return self.intersect_prefetch(ray, t_max);
+        }
+        self.intersect_isa::<false, false, false>(ray, t_max)
     }
 
     /// [`Bvh::intersect`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`],
-    /// `IDX` the [`LeafLayout::Indexed`] leaves.
+    /// `IDX` the [`LeafLayout::Indexed`] leaves, `PF` the prefetching
+    /// traversal of large trees (see [`PREFETCH_BYTES`]).
     #[inline(always)]
-    fn intersect_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.closest_by_axis::<AVX, IDX, _>(ray, t_max, |_, _, _, _| true)
+    fn intersect_isa<const AVX: bool, const IDX: bool, const PF: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.closest_by_axis::<AVX, IDX, PF, _>(ray, t_max, |_, _, _, _| true)
     }
 
     /// The closest-hit traversal for `ray`'s dominant axis, candidates kept
     /// by `accept(t, b1, b2, prim)`.
     #[inline(always)]
-    fn closest_by_axis<const AVX: bool, const IDX: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn closest_by_axis<const AVX: bool, const IDX: bool, const PF: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
         &self,
         ray: &Ray,
         t_max: f32,
@@ -417,9 +440,9 @@ impl Bvh {
     ) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
         match wr.kz {
-            0 => self.closest::<0, _, AVX, IDX>(&wr, ray, t_max, accept),
-            1 => self.closest::<1, _, AVX, IDX>(&wr, ray, t_max, accept),
-            _ => self.closest::<2, _, AVX, IDX>(&wr, ray, t_max, accept),
+            0 => self.closest::<0, _, AVX, IDX, PF>(&wr, ray, t_max, accept),
+            1 => self.closest::<1, _, AVX, IDX, PF>(&wr, ray, t_max, accept),
+            _ => self.closest::<2, _, AVX, IDX, PF>(&wr, ray, t_max, accept),
         }
     }
 
@@ -428,14 +451,21 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
     fn intersect_v3(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_isa::<true, false>(ray, t_max)
+        self.intersect_isa::<true, false, false>(ray, t_max)
+    }
+
+    /// [`Bvh::intersect_v3`] with prefetching, for large trees.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn intersect_v3_prefetch(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, false, true>(ray, t_max)
     }
 
     /// [`Bvh::intersect_v3`] for [`LeafLayout::Indexed`] leaves.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
     fn intersect_v3_indexed(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_isa::<true, true>(ray, t_max)
+        self.intersect_isa::<true, true, false>(ray, t_max)
     }
 
     /// [`Bvh::intersect`] for [`LeafLayout::Indexed`] leaves, out of line so the
@@ -448,7 +478,21 @@ impl Bvh {
             // SAFETY: as in `intersect`.
             return unsafe { self.intersect_v3_indexed(ray, t_max) };
         }
-        self.intersect_isa::<false, true>(ray, t_max)
+        self.intersect_isa::<false, true, false>(ray, t_max)
+    }
+
+    /// [`Bvh::intersect`] with prefetching (vertex leaves of a large tree),
+    /// out of line like [`Bvh::intersect_indexed`]: the small trees' callers
+    /// pay one test of `prefetch` and nothing else.
+    #[inline(never)]
+    #[allow(unsafe_code)]
+    fn intersect_prefetch(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::V3 {
+            // SAFETY: as in `intersect`.
+            return unsafe { self.intersect_v3_prefetch(ray, t_max) };
+        }
+        self.intersect_isa::<false, false, true>(ray, t_max)
     }
 
     /// Closest hit with `t` in `(0, t_max)` among the candidate hits that
@@ -481,9 +525,9 @@ impl Bvh {
     ) -> Option<Hit> {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         if self.leaves.layout == LeafLayout::Indexed {
-            self.closest_by_axis::<AVX, true, _>(ray, t_max, accept)
+            self.closest_by_axis::<AVX, true, false, _>(ray, t_max, accept)
         } else {
-            self.closest_by_axis::<AVX, false, _>(ray, t_max, accept)
+            self.closest_by_axis::<AVX, false, false, _>(ray, t_max, accept)
         }
     }
 

@@ -507,6 +507,41 @@ fn watertight_cube() {
 }
 
 #[test]
+fn large_trees_prefetch_and_give_the_same_hits() {
+    // 80 000 triangles take about 5 MB of nodes and blocks, above
+    // `PREFETCH_BYTES`: the closest-hit queries run the prefetching copy,
+    // which must answer exactly as the plain one; any-hit and filtered
+    // queries run the plain ones.
+    let mut rng = Rng(23);
+    let tris = soup(&mut rng, 80_000, 10.0, 0.3);
+    let big = Bvh::build(&tris);
+    assert!(big.prefetch);
+    assert!(!Bvh::build(&tris[..5_000]).prefetch);
+    let bits = hit_bits;
+    for k in 0..3000 {
+        let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
+        let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
+        let plain = big.intersect_isa::<false, false, false>(&r, t_max);
+        assert_eq!(bits(big.intersect_isa::<false, false, true>(&r, t_max)), bits(plain), "ray {k}");
+        assert_eq!(bits(big.intersect(&r, t_max)), bits(plain), "ray {k}: the public query");
+        assert_eq!(big.occluded(&r, t_max), big.occluded_isa::<false, false>(&r, t_max), "ray {k}");
+        #[cfg(target_arch = "x86_64")]
+        if crate::render::v3_enabled() {
+            #[allow(unsafe_code)]
+            // SAFETY: `v3_enabled` holds.
+            let (a, b) = unsafe { (big.intersect_v3_prefetch(&r, t_max), big.intersect_v3(&r, t_max)) };
+            assert_eq!(bits(a), bits(b), "v3 ray {k}");
+        }
+        let odd = |h: &Hit| h.prim % 3 != 1;
+        assert_eq!(
+            bits(big.intersect_filtered(&r, t_max, odd)),
+            bits(big.intersect_filtered_isa::<false>(&r, t_max, odd)),
+            "filtered ray {k}"
+        );
+    }
+}
+
+#[test]
 #[cfg(target_arch = "x86_64")]
 fn portable_and_v3_traversal_agree_bit_for_bit() {
     // `Bvh::intersect` / `occluded` run the x86-64-v3 copy where the
@@ -527,14 +562,14 @@ fn portable_and_v3_traversal_agree_bit_for_bit() {
         #[allow(unsafe_code)]
         // SAFETY: `v3_enabled` holds (checked above).
         let (v3_hit, v3_any) = unsafe { (bvh.intersect_v3(&r, t_max), bvh.occluded_v3(&r, t_max)) };
-        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false, false>(&r, t_max)), "ray {k}");
+        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false, false, false>(&r, t_max)), "ray {k}");
         assert_eq!(v3_any, bvh.occluded_isa::<false, false>(&r, t_max), "ray {k}");
         assert_eq!(bits(bvh.intersect(&r, t_max)), bits(v3_hit), "ray {k}: the public query runs the v3 copy");
         #[allow(unsafe_code)]
         // SAFETY: as above.
         let (v3_hit, v3_any) =
             unsafe { (compact.intersect_v3_indexed(&r, t_max), compact.occluded_v3_indexed(&r, t_max)) };
-        assert_eq!(bits(v3_hit), bits(compact.intersect_isa::<false, true>(&r, t_max)), "indexed ray {k}");
+        assert_eq!(bits(v3_hit), bits(compact.intersect_isa::<false, true, false>(&r, t_max)), "indexed ray {k}");
         assert_eq!(v3_any, compact.occluded_isa::<false, true>(&r, t_max), "indexed ray {k}");
         assert_eq!(bits(compact.intersect(&r, t_max)), bits(v3_hit), "indexed ray {k}");
         // Filtered (alpha) queries: the public ones run the v3 copy.

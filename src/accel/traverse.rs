@@ -95,6 +95,32 @@ pub(super) fn node_hits<const AVX: bool>(
     node.hits(rb, t_max, SLAB_SCALE)
 }
 
+/// Prefetches every cache line of `*r` into all cache levels (a hint: it
+/// never faults and changes no value).
+#[inline(always)]
+#[allow(unsafe_code)]
+fn prefetch_lines<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (r as *const T).cast::<i8>();
+        let n = std::mem::size_of::<T>();
+        let mut off = 0;
+        while off < n {
+            // SAFETY: `_mm_prefetch` (SSE, part of the x86-64 baseline) only
+            // hints the cache; it reads nothing into the program and cannot
+            // fault, and `p + off` stays inside `*r`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
+            off += 64;
+        }
+        // The last line of an object that does not start on a line boundary.
+        // SAFETY: as above.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(n - 1)) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
+}
+
 /// Per-ray data for the slab test.
 pub(super) struct RayBoxes {
     /// Origin, `w = 0`.
@@ -120,11 +146,19 @@ impl RayBoxes {
 }
 
 impl Bvh {
-    /// Closest-hit traversal; `K` is the ray's dominant axis.
+    /// Closest-hit traversal; `K` is the ray's dominant axis; `PF`: prefetch
+    /// the children the slab test keeps (large trees, see `PREFETCH_BYTES`;
+    /// a compile-time choice, so small trees pay nothing for it).
     #[inline(always)]
     /// `accept(t, b1, b2, prim)` filters candidate hits; a constant `true`
     /// compiles away.
-    pub(super) fn closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool>(
+    pub(super) fn closest<
+        const K: usize,
+        F: FnMut(f32, f32, f32, u32) -> bool,
+        const AVX: bool,
+        const IDX: bool,
+        const PF: bool,
+    >(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -151,6 +185,11 @@ impl Bvh {
             // their entry distance.
             let mut next = u32::MAX;
             let mut next_t = f32::INFINITY;
+            if PF {
+                for k in lanes(mask) {
+                    self.prefetch_child(node.index[k], node.count[k]);
+                }
+            }
             let mut leaves = 0u32;
             for k in lanes(mask) {
                 let (index, count) = (node.index[k], node.count[k]);
@@ -194,6 +233,21 @@ impl Bvh {
                     break;
                 }
             }
+        }
+    }
+
+    /// Asks the caches for the child `(index, count)` of a wide node (a
+    /// triangle block when `count > 0`, else a wide node): all of its cache
+    /// lines, so a ray's waits for the several children its slab test kept
+    /// overlap instead of following one another (see `PREFETCH_BYTES`).
+    #[inline(always)]
+    fn prefetch_child(&self, index: u32, count: u8) {
+        if count > 0 {
+            if let Some(b) = self.leaves.blocks.get(index as usize) {
+                prefetch_lines(b);
+            }
+        } else if let Some(n) = self.wide.get(index as usize) {
+            prefetch_lines(n);
         }
     }
 
