@@ -113,9 +113,12 @@ fn prefetch_lines<T>(r: &T) {
             unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
             off += 64;
         }
-        // The last line of an object that does not start on a line boundary.
-        // SAFETY: as above.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(n - 1)) };
+        // The last line of an object that may not start on a line boundary
+        // (a compile-time test: wide nodes are whole, aligned lines).
+        if std::mem::align_of::<T>() % 64 != 0 || n % 64 != 0 {
+            // SAFETY: as above.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(n - 1)) };
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = r;
