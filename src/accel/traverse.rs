@@ -115,7 +115,7 @@ fn prefetch_lines<T>(r: &T) {
         }
         // The last line of an object that may not start on a line boundary
         // (a compile-time test: wide nodes are whole, aligned lines).
-        if std::mem::align_of::<T>() % 64 != 0 || n % 64 != 0 {
+        if !std::mem::align_of::<T>().is_multiple_of(64) || !n.is_multiple_of(64) {
             // SAFETY: as above.
             unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(n - 1)) };
         }
