@@ -363,9 +363,10 @@ impl Bvh {
         let _ = triangle;
         // Indexed leaves are not prefetched (their vertices are gathered
         // from elsewhere).
-        let prefetch = wide.len() * std::mem::size_of::<wide::WideNode>()
-            + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
-            >= PREFETCH_BYTES;
+        let prefetch = leaves.layout == LeafLayout::Vertices
+            && wide.len() * std::mem::size_of::<wide::WideNode>()
+                + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
+                >= PREFETCH_BYTES;
         Bvh {
             sah: build::sah_cost(nodes),
             binary_nodes: nodes.len(),

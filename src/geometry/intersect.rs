@@ -456,30 +456,27 @@ mod tests {
             x ^= x << 5;
             values.push(f32::from_bits(x));
         }
+        // The definition `ulp_away` replaces.
+        let reference = |q: f32, o: f32| {
+            if o > 0.0 {
+                q.next_up()
+            } else if o < 0.0 {
+                q.next_down()
+            } else {
+                q
+            }
+        };
+        let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
         for &q in &values {
             for o in [1.0f32, -1.0, 0.0, -0.0, 1e-40, -1e-40, f32::INFINITY, f32::NEG_INFINITY, f32::NAN] {
-                let want = if o > 0.0 {
-                    q.next_up()
-                } else if o < 0.0 {
-                    q.next_down()
-                } else {
-                    q
-                };
+                let want = reference(q, o);
                 let got = ulp_away(q, o);
+                assert!(same(got, want), "q {q:e} ({:#x}) o {o:e}: {got:e}, want {want:e}", q.to_bits());
+                // Three lanes: `o`, a zero offset, and `-o`.
                 let got3 = ulp_away3(Vec3A::new(q, 1.0, q), Vec3A::new(o, 0.0, -o));
-                let want_z = if o > 0.0 {
-                    q.next_down()
-                } else if o < 0.0 {
-                    q.next_up()
-                } else {
-                    q
-                };
-                let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
-                assert!(same(got3.x, want) && got3.y == 1.0 && same(got3.z, want_z), "q {q:e} o {o:e}: {got3}");
                 assert!(
-                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                    "q {q:e} ({:#x}) o {o:e}: {got:e}, want {want:e}",
-                    q.to_bits()
+                    same(got3.x, want) && got3.y == 1.0 && same(got3.z, reference(q, -o)),
+                    "q {q:e} o {o:e}: {got3}"
                 );
             }
         }

@@ -14,9 +14,10 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
     // The angle is `phi` or `pi/2 - phi` with |phi| <= pi/4, so one short
     // polynomial pair replaces the general `cos`/`sin` (a libm call with
     // range reduction, 1 % of a path-traced sample).
-    // Selects (kept branch-free by `select_unpredictable`), not a branch: which of |x|, |y| is larger is a coin toss for
-    // random `u`, so a branch would be mispredicted half the time. The same
-    // operations on either side, so the same values.
+    // Selects (kept branch-free by `select_unpredictable`), not a branch:
+    // which of |x|, |y| is larger is a coin toss for random `u`, so a branch
+    // would be mispredicted half the time. The same operations on either
+    // side, so the same values.
     let x_major = o.x.abs() > o.y.abs();
     let (num, r) = select_unpredictable(x_major, (o.y, o.x), (o.x, o.y));
     let (s, c) = sin_cos_quarter((PI / 4.0) * (num / r));
