@@ -186,17 +186,40 @@ impl Binner {
         let ok = ext.cmpgt(Vec4::ZERO) & ext.cmplt(Vec4::INFINITY) & BVec4A::new(true, true, true, false);
         Binner { origin: cb.min, scale: Vec4::select(ok, Vec4::splat(nb as f32) / ext, Vec4::ZERO), last: nb - 1 }
     }
-    /// Buckets of centroid `c` on the three axes (the binner has `NB` buckets).
+    /// Buckets of centroid `c` on the three axes (the binner has `NB` buckets):
+    /// `(f as usize).min(last)` per lane, with `f = (c - origin) * scale`
+    /// clamped to `[0, last]` first (NaN gives 0: `max` returns its second
+    /// operand), so the conversion is an exact truncation of a small
+    /// non-negative float (`cvttps2dq` on all lanes at once).
     #[inline(always)]
     fn bins<const NB: usize>(&self, c: Vec4) -> [usize; 3] {
         debug_assert!(self.last == NB - 1 && NB.is_power_of_two());
-        let f = (c - self.origin) * self.scale;
-        // The same buckets as `bin` (`(f as usize).min(last)`), in SIMD: clamp
-        // to `[0, last]` (NaN gives 0: `max` returns its second operand),
-        // truncate, and read the integer off the mantissa of `2^23 + f`.
-        let f = f.max(Vec4::ZERO).min(Vec4::splat((NB - 1) as f32)).trunc() + Vec4::splat(8_388_608.0);
-        let i = |x: f32| x.to_bits() as usize & (NB - 1);
+        let f = ((c - self.origin) * self.scale).max(Vec4::ZERO).min(Vec4::splat((NB - 1) as f32));
+        // SAFETY: every lane of `f` is in `[0, NB - 1]`: `max` returns its
+        // second operand (0) for a NaN lane, and the clamp bounds the rest;
+        // the truncations are therefore valid `i32`s. (Checked conversions
+        // add a saturation and a NaN test per lane.)
+        #[allow(unsafe_code)]
+        let i = |x: f32| unsafe { x.to_int_unchecked::<i32>() } as usize & (NB - 1);
         [i(f.x), i(f.y), i(f.z)]
+    }
+    /// The bucket of `r` on `axis` alone, by the same operations as
+    /// [`Binner::bins`] on that lane (so the same bucket), in scalar code:
+    /// the one-axis binning of large nodes needs no other lane.
+    #[inline(always)]
+    fn bin_on<const NB: usize>(&self, axis: usize, r: &Ref) -> usize {
+        let (lo, hi): (&[f32; 4], &[f32; 4]) = (r.lo.as_ref(), r.hi.as_ref());
+        let (o, s): (&[f32; 4], &[f32; 4]) = (self.origin.as_ref(), self.scale.as_ref());
+        let k = axis & 3;
+        let c = 0.5 * lo[k] + 0.5 * hi[k];
+        let f = ((c - o[k]) * s[k]).max(0.0).min((NB - 1) as f32);
+        // SAFETY: `f` is in `[0, NB - 1]`: `f32::max` returns its other
+        // operand for NaN, so `f` is never NaN, and the clamp bounds it; its
+        // truncation is therefore a valid `i32`. (The checked `as` conversion
+        // adds a saturation and a NaN test to every reference.)
+        #[allow(unsafe_code)]
+        let i = unsafe { f.to_int_unchecked::<i32>() };
+        i as usize & (NB - 1)
     }
     /// Predicate "bucket of `c` on `axis` is below `bin`" (`1 <= bin <=
     /// last`) for [`partition`]: the same answer as comparing the bucket
@@ -409,21 +432,30 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
             self.axis
         }
     }
-    /// Adds `r`, whose buckets on the three axes are `b`.
+    /// Adds `r` to bucket `i` of bucket set `slot`.
     #[inline(always)]
-    fn add_one(&mut self, r: &Ref, b: [usize; 3]) {
-        for slot in 0..A {
-            let i = b[self.axis_of(slot) % 3];
-            let bx = &mut self.boxes[slot][i];
-            bx.min = bx.min.min(r.lo);
-            bx.max = bx.max.max(r.hi);
-            self.counts[slot][i] += 1;
+    fn put(&mut self, slot: usize, i: usize, r: &Ref) {
+        let bx = &mut self.boxes[slot][i];
+        bx.min = bx.min.min(r.lo);
+        bx.max = bx.max.max(r.hi);
+        self.counts[slot][i] += 1;
+    }
+    /// Adds `r` to its buckets.
+    #[inline(always)]
+    fn add_one(&mut self, r: &Ref, binner: &Binner) {
+        if A == 1 {
+            self.put(0, binner.bin_on::<NB>(self.axis, r), r);
+        } else {
+            let b = binner.bins::<NB>(r.centroid());
+            for (slot, &i) in b.iter().enumerate().take(A) {
+                self.put(slot, i, r);
+            }
         }
     }
     fn add(&mut self, refs: &[Ref], binner: &Binner) {
         if refs.len() < 4 * NB {
             for r in refs {
-                self.add_one(r, binner.bins::<NB>(r.centroid()));
+                self.add_one(r, binner);
             }
             return;
         }
@@ -433,13 +465,11 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
         let mut other = Self::new(self.axis);
         let mut pairs = refs.chunks_exact(2);
         for p in &mut pairs {
-            let (a, b) = (&p[0], &p[1]);
-            let (ba, bb) = (binner.bins::<NB>(a.centroid()), binner.bins::<NB>(b.centroid()));
-            self.add_one(a, ba);
-            other.add_one(b, bb);
+            self.add_one(&p[0], binner);
+            other.add_one(&p[1], binner);
         }
         for r in pairs.remainder() {
-            self.add_one(r, binner.bins::<NB>(r.centroid()));
+            self.add_one(r, binner);
         }
         self.merge_from(&other);
     }
