@@ -33,9 +33,13 @@ const _: () = assert!(std::mem::size_of::<TriBlock>() == 160);
 impl TriBlock {
     /// Stores triangle `t` (the caller's index `prim`) in lane `j`.
     fn set(&mut self, j: usize, t: &[Vec3; 3], prim: u32) {
+        // Through the lanes' array view: `Vec4`'s `IndexMut` is a `match` on
+        // the lane, a jump table whose target the processor mispredicts
+        // (about three times per leaf in a build).
         for (k, vk) in self.v.iter_mut().enumerate() {
             for (a, c) in vk.iter_mut().enumerate() {
-                c[j] = t[k][a];
+                let lanes: &mut [f32; 4] = c.as_mut();
+                lanes[j] = t[k][a];
             }
         }
         self.prim[j] = prim;
