@@ -190,7 +190,7 @@ impl Binner {
     /// `(f as usize).min(last)` per lane, with `f = (c - origin) * scale`
     /// clamped to `[0, last]` first (NaN gives 0: `max` returns its second
     /// operand), so the conversion is an exact truncation of a small
-    /// non-negative float (`cvttps2dq` on all lanes at once).
+    /// non-negative float (one `cvttss2si` per lane, no range tests).
     #[inline(always)]
     fn bins<const NB: usize>(&self, c: Vec4) -> [usize; 3] {
         debug_assert!(self.last == NB - 1 && NB.is_power_of_two());
@@ -673,5 +673,94 @@ fn partition(refs: &mut [Ref], pred: impl Fn(Vec4) -> bool) -> (usize, Extent, E
         refs.swap(i, j - 1);
         i += 1;
         j -= 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// xorshift64*: bit patterns for the bucket tests.
+    struct Bits(u64);
+    impl Bits {
+        fn next(&mut self) -> u32 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 32) as u32
+        }
+        /// A finite float: uniform in `[-1, 1)` scaled by a random power of two.
+        fn finite(&mut self) -> f32 {
+            let u = self.next() as f32 / 2f32.powi(31) - 1.0;
+            let e = (self.next() % 200) as i32 - 100;
+            let x = u * 2f32.powi(e);
+            if x.is_finite() {
+                x
+            } else {
+                0.0
+            }
+        }
+    }
+
+    /// The bucket by the definition: `(f as usize).min(last)` of the clamped
+    /// `f`, with Rust's checked conversion.
+    fn reference(binner: &Binner, c: Vec4, k: usize, nb: usize) -> usize {
+        let f = ((c[k] - binner.origin[k]) * binner.scale[k]).max(0.0).min((nb - 1) as f32);
+        (f as usize).min(nb - 1)
+    }
+
+    fn check<const NB: usize>(bits: &mut Bits) {
+        for _ in 0..4000 {
+            // Centroid bounds of every shape: ordinary, tiny, huge, flat
+            // (a zero extent gives a zero scale on that axis).
+            let (a, b) = (
+                Vec3::new(bits.finite(), bits.finite(), bits.finite()),
+                Vec3::new(bits.finite(), bits.finite(), bits.finite()),
+            );
+            let mut cb = Box4 { min: a.min(b).extend(0.0), max: a.max(b).extend(0.0) };
+            if bits.next() % 4 == 0 {
+                cb.max.y = cb.min.y;
+            }
+            let binner = Binner::new(&cb, NB);
+            for _ in 0..8 {
+                // References inside the bounds, on them, and far outside.
+                let mut p = |k: usize| match bits.next() % 4 {
+                    0 => cb.min[k],
+                    1 => cb.max[k],
+                    2 => cb.min[k] + (cb.max[k] - cb.min[k]) * (bits.next() as f32 / u32::MAX as f32),
+                    _ => bits.finite(),
+                };
+                let (lo, hi) = (Vec3::new(p(0), p(1), p(2)), Vec3::new(p(0), p(1), p(2)));
+                let r = Ref { lo: lo.min(hi).extend(encode(7)), hi: lo.max(hi).extend(0.0) };
+                let c = r.centroid();
+                let lanes = binner.bins::<NB>(c);
+                for k in 0..3 {
+                    let want = reference(&binner, c, k, NB);
+                    assert_eq!(
+                        lanes[k], want,
+                        "three-lane bucket, axis {k}, centroid {c:?}, binner {:?}",
+                        binner.origin
+                    );
+                    assert_eq!(binner.bin_on::<NB>(k, &r), want, "one-axis bucket, axis {k}, centroid {c:?}");
+                    if binner.scale[k] != 0.0 {
+                        for bin in 1..NB {
+                            assert_eq!(binner.below(k, bin)(c), want < bin, "partition test, axis {k}, bin {bin}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The unchecked truncations in `Binner::bins` and `Binner::bin_on` give
+    /// the buckets of the checked definition, and the partition's
+    /// predicate agrees with them, for centroids inside, on and far outside
+    /// the binned bounds, flat axes included.
+    #[test]
+    fn bucket_indices_match_the_checked_definition() {
+        let mut bits = Bits(0x9E37_79B9_7F4A_7C15);
+        check::<8>(&mut bits);
+        check::<16>(&mut bits);
+        check::<32>(&mut bits);
     }
 }
