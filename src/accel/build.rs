@@ -718,7 +718,7 @@ mod tests {
                 Vec3::new(bits.finite(), bits.finite(), bits.finite()),
             );
             let mut cb = Box4 { min: a.min(b).extend(0.0), max: a.max(b).extend(0.0) };
-            if bits.next() % 4 == 0 {
+            if bits.next().is_multiple_of(4) {
                 cb.max.y = cb.min.y;
             }
             let binner = Binner::new(&cb, NB);
@@ -734,13 +734,9 @@ mod tests {
                 let r = Ref { lo: lo.min(hi).extend(encode(7)), hi: lo.max(hi).extend(0.0) };
                 let c = r.centroid();
                 let lanes = binner.bins::<NB>(c);
-                for k in 0..3 {
+                for (k, &lane) in lanes.iter().enumerate() {
                     let want = reference(&binner, c, k, NB);
-                    assert_eq!(
-                        lanes[k], want,
-                        "three-lane bucket, axis {k}, centroid {c:?}, binner {:?}",
-                        binner.origin
-                    );
+                    assert_eq!(lane, want, "three-lane bucket, axis {k}, centroid {c:?}, binner {:?}", binner.origin);
                     assert_eq!(binner.bin_on::<NB>(k, &r), want, "one-axis bucket, axis {k}, centroid {c:?}");
                     if binner.scale[k] != 0.0 {
                         for bin in 1..NB {
