@@ -16,6 +16,11 @@ use eclat::math::Vec3;
 use std::hint::black_box;
 use std::time::Duration;
 
+// The sphere and the random numbers, shared with `examples/bvh_build.rs`.
+#[path = "common/sphere.rs"]
+mod sphere;
+use sphere::{displaced_sphere, Rng};
+
 const RAYS: usize = 100_000;
 
 /// The Cornell box (original measurements, units of mm): five walls, the
@@ -55,49 +60,6 @@ fn cornell_box() -> Vec<[Vec3; 3]> {
     tris
 }
 
-/// A UV sphere of radius ~1 with a bumpy radial displacement:
-/// `2 nu (nv - 1)` triangles (1 046 528 for 1024 x 512).
-fn displaced_sphere(nu: usize, nv: usize) -> Vec<[Vec3; 3]> {
-    let vert = |i: usize, j: usize| {
-        let th = std::f32::consts::PI * j as f32 / nv as f32;
-        let ph = std::f32::consts::TAU * (i % nu) as f32 / nu as f32;
-        let r = 1.0 + 0.05 * (17.0 * ph).sin() * (13.0 * th).sin() + 0.01 * (91.0 * ph + 57.0 * th).sin();
-        r * Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
-    };
-    let mut tris = Vec::with_capacity(2 * nu * nv);
-    for j in 0..nv {
-        for i in 0..nu {
-            if j != 0 {
-                tris.push([vert(i, j), vert(i, j + 1), vert(i + 1, j)]);
-            }
-            if j != nv - 1 {
-                tris.push([vert(i + 1, j), vert(i, j + 1), vert(i + 1, j + 1)]);
-            }
-        }
-    }
-    tris
-}
-
-/// xorshift64* in `[0, 1)`.
-struct Rng(u64);
-
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn dir(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.f(), self.f(), self.f()) * 2.0 - Vec3::ONE;
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-}
-
 /// Rays from random points inside the box in random directions.
 fn box_rays() -> Vec<Ray> {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
@@ -109,17 +71,10 @@ fn box_rays() -> Vec<Ray> {
         .collect()
 }
 
-/// Rays from a sphere of radius 3 toward random points within radius 1.2
-/// of the centre (most hit the displaced sphere).
+/// The sphere's rays (see [`sphere::sphere_ray`]).
 fn sphere_rays() -> Vec<Ray> {
-    let mut rng = Rng(0xD1B5_4A32_D192_ED03);
-    (0..RAYS)
-        .map(|_| {
-            let o = rng.dir() * 3.0;
-            let target = rng.dir() * 1.2 * rng.f().cbrt();
-            Ray::new(o, (target - o).normalize())
-        })
-        .collect()
+    let mut rng = Rng(sphere::RAY_SEED);
+    (0..RAYS).map(|_| sphere::sphere_ray(&mut rng)).collect()
 }
 
 /// The indexed mesh of a triangle soup: bit-identical vertices shared, the

@@ -18,61 +18,17 @@
 use std::time::Instant;
 
 use eclat::accel::Bvh;
-use eclat::geometry::Ray;
-use eclat::math::Vec3;
 
-/// xorshift64* in `[0, 1)` (the same stream as the bench's rays).
-struct Rng(u64);
+#[path = "../benches/common/sphere.rs"]
+mod sphere;
+use sphere::{displaced_sphere, sphere_ray, Rng, RAY_SEED};
 
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn dir(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.f(), self.f(), self.f()) * 2.0 - Vec3::ONE;
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-}
-
-/// The bench's sphere: radius ~1 with a bumpy radial displacement,
-/// `2 nu (nv - 1)` triangles.
-fn displaced_sphere(nu: usize, nv: usize) -> Vec<[Vec3; 3]> {
-    let vert = |i: usize, j: usize| {
-        let th = std::f32::consts::PI * j as f32 / nv as f32;
-        let ph = std::f32::consts::TAU * (i % nu) as f32 / nu as f32;
-        let r = 1.0 + 0.05 * (17.0 * ph).sin() * (13.0 * th).sin() + 0.01 * (91.0 * ph + 57.0 * th).sin();
-        r * Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
-    };
-    let mut tris = Vec::with_capacity(2 * nu * nv);
-    for j in 0..nv {
-        for i in 0..nu {
-            if j != 0 {
-                tris.push([vert(i, j), vert(i, j + 1), vert(i + 1, j)]);
-            }
-            if j != nv - 1 {
-                tris.push([vert(i + 1, j), vert(i, j + 1), vert(i + 1, j + 1)]);
-            }
-        }
-    }
-    tris
-}
-
-/// Hash of the closest hits of 20 000 rays from a sphere of radius 3 toward
-/// points near the centre.
+/// Hash of the closest hits of the first 20 000 of the bench's sphere rays.
 fn checksum(bvh: &Bvh) -> u64 {
-    let mut rng = Rng(0xD1B5_4A32_D192_ED03);
+    let mut rng = Rng(RAY_SEED);
     let mut sum = 0u64;
     for _ in 0..20_000 {
-        let o = rng.dir() * 3.0;
-        let target = rng.dir() * 1.2 * rng.f().cbrt();
-        if let Some(h) = bvh.intersect(&Ray::new(o, (target - o).normalize()), f32::INFINITY) {
+        if let Some(h) = bvh.intersect(&sphere_ray(&mut rng), f32::INFINITY) {
             for x in [h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()] {
                 sum = (sum ^ x as u64).wrapping_mul(0x100_0000_01b3);
             }
