@@ -60,6 +60,8 @@ fn main() {
     let mut best = f64::INFINITY;
     let mut last = None;
     for _ in 0..builds {
+        // The previous tree is freed first, so every build starts alike.
+        drop(last.take());
         let t = Instant::now();
         let bvh = Bvh::build(&tris);
         let dt = t.elapsed().as_secs_f64();

@@ -680,55 +680,45 @@ fn partition(refs: &mut [Ref], pred: impl Fn(Vec4) -> bool) -> (usize, Extent, E
 mod tests {
     use super::*;
 
-    /// xorshift64*: bit patterns for the bucket tests.
-    struct Bits(u64);
-    impl Bits {
-        fn next(&mut self) -> u32 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 32) as u32
-        }
-        /// A finite float: uniform in `[-1, 1)` scaled by a random power of two.
-        fn finite(&mut self) -> f32 {
-            let u = self.next() as f32 / 2f32.powi(31) - 1.0;
-            let e = (self.next() % 200) as i32 - 100;
-            let x = u * 2f32.powi(e);
-            if x.is_finite() {
-                x
-            } else {
-                0.0
-            }
+    use crate::accel::tests::Rng;
+
+    /// A finite float: uniform in `[-1, 1)` scaled by a random power of two
+    /// from `2^-100` to `2^99`.
+    fn finite(rng: &mut Rng) -> f32 {
+        let x = rng.range(-1.0, 1.0) * 2f32.powi((rng.next_u64() % 200) as i32 - 100);
+        if x.is_finite() {
+            x
+        } else {
+            0.0
         }
     }
 
-    /// The bucket by the definition: `(f as usize).min(last)` of the clamped
-    /// `f`, with Rust's checked conversion.
+    /// The bucket by the definition, `(f as usize).min(last)`, with Rust's
+    /// checked (saturating, NaN to 0) conversion of the unclamped `f`: it
+    /// does not share the clamp that the fast paths rely on.
     fn reference(binner: &Binner, c: Vec4, k: usize, nb: usize) -> usize {
-        let f = ((c[k] - binner.origin[k]) * binner.scale[k]).max(0.0).min((nb - 1) as f32);
+        let f = (c[k] - binner.origin[k]) * binner.scale[k];
         (f as usize).min(nb - 1)
     }
 
-    fn check<const NB: usize>(bits: &mut Bits) {
+    fn check<const NB: usize>(rng: &mut Rng) {
         for _ in 0..4000 {
             // Centroid bounds of every shape: ordinary, tiny, huge, flat
             // (a zero extent gives a zero scale on that axis).
-            let (a, b) = (
-                Vec3::new(bits.finite(), bits.finite(), bits.finite()),
-                Vec3::new(bits.finite(), bits.finite(), bits.finite()),
-            );
+            let (a, b) =
+                (Vec3::new(finite(rng), finite(rng), finite(rng)), Vec3::new(finite(rng), finite(rng), finite(rng)));
             let mut cb = Box4 { min: a.min(b).extend(0.0), max: a.max(b).extend(0.0) };
-            if bits.next().is_multiple_of(4) {
+            if rng.next_u64().is_multiple_of(4) {
                 cb.max.y = cb.min.y;
             }
             let binner = Binner::new(&cb, NB);
             for _ in 0..8 {
                 // References inside the bounds, on them, and far outside.
-                let mut p = |k: usize| match bits.next() % 4 {
+                let mut p = |k: usize| match rng.next_u64() % 4 {
                     0 => cb.min[k],
                     1 => cb.max[k],
-                    2 => cb.min[k] + (cb.max[k] - cb.min[k]) * (bits.next() as f32 / u32::MAX as f32),
-                    _ => bits.finite(),
+                    2 => cb.min[k] + (cb.max[k] - cb.min[k]) * rng.f(),
+                    _ => finite(rng),
                 };
                 let (lo, hi) = (Vec3::new(p(0), p(1), p(2)), Vec3::new(p(0), p(1), p(2)));
                 let r = Ref { lo: lo.min(hi).extend(encode(7)), hi: lo.max(hi).extend(0.0) };
@@ -754,9 +744,9 @@ mod tests {
     /// the binned bounds, flat axes included.
     #[test]
     fn bucket_indices_match_the_checked_definition() {
-        let mut bits = Bits(0x9E37_79B9_7F4A_7C15);
-        check::<8>(&mut bits);
-        check::<16>(&mut bits);
-        check::<32>(&mut bits);
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        check::<8>(&mut rng);
+        check::<16>(&mut rng);
+        check::<32>(&mut rng);
     }
 }
