@@ -88,6 +88,9 @@ pub struct RenderArgs {
     /// Leaf layout of the triangle BVHs: `vertices` (fastest) or `indexed` (vertex indices into the meshes: less memory, slower ray queries, the same image).
     #[arg(long, value_enum, default_value_t = BvhArg::Vertices)]
     pub bvh: BvhArg,
+    /// Path tracer: one path at a time even where eight can run in SIMD lanes (diffuse triangle scenes on x86-64-v3 processors); the same image, for comparison.
+    #[arg(long)]
+    pub no_lanes: bool,
     /// Do not write the PNG preview beside an EXR.
     #[arg(long)]
     pub no_png: bool,
@@ -203,6 +206,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         BvhArg::Vertices => LeafLayout::Vertices,
         BvhArg::Indexed => LeafLayout::Indexed,
     };
+    options.lanes = !a.no_lanes;
     let output = a.output.clone().unwrap_or_else(|| PathBuf::from(&scene.film.filename));
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if !matches!(ext.as_str(), "exr" | "png" | "pfm") {
@@ -235,7 +239,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         write_outputs(&film, &output, a.exposure, !a.no_png).map_err(write_err)?;
     }
     eprintln!(
-        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {} rrdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}; BVH {}{}) -> {}",
+        "{name}: {}x{} px, {} spp, {} threads, {:?} maxdepth {} rrdepth {}: {:.2} s render ({:.2} s build, {:.2} s total), {:.3} M samples/s, {:.2} M rays/s ({} rays, {}{}; BVH {}{}) -> {}",
         bounds.width(),
         bounds.height(),
         options.samples.len(),
@@ -250,6 +254,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         stats.rays_per_second() / 1e6,
         stats.rays,
         stats.isa.name(),
+        if stats.lanes { ", 8 paths per step" } else { "" },
         human_bytes(stats.accel_bytes),
         if a.bvh == BvhArg::Indexed { ", indexed leaves" } else { "" },
         output.display()

@@ -25,10 +25,10 @@ const fn gamma(n: u32) -> f64 {
 
 /// Relative part of the self-intersection offset: about 32 ulps of the
 /// largest coordinate magnitude of the point.
-const OFFSET_REL: f32 = 1.0 / (1u32 << 18) as f32;
+pub(crate) const OFFSET_REL: f32 = 1.0 / (1u32 << 18) as f32;
 /// Absolute part of the self-intersection offset (matters near the origin;
 /// the same constant as Wächter & Binder's `float_scale`).
-const OFFSET_ABS: f32 = 1.0 / (1u32 << 16) as f32;
+pub(crate) const OFFSET_ABS: f32 = 1.0 / (1u32 << 16) as f32;
 
 /// A ray prepared for repeated watertight triangle tests: origin, dominant
 /// axis and shear constants are computed once per ray.

@@ -7,11 +7,15 @@
 mod bdpt;
 mod blas;
 mod direct;
+#[cfg(target_arch = "x86_64")]
+mod lanes;
 mod path;
 mod world;
 
 pub use bdpt::{BdptIntegrator, BdptScratch, SplatTarget};
 pub use direct::DirectIntegrator;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use lanes::PathLanes;
 pub use path::PathIntegrator;
 pub use world::{alpha_hash, SurfaceHit, World};
 

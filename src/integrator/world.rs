@@ -65,6 +65,10 @@ pub struct World<'a> {
     /// True when some shape has an `interface` material (shadow rays must
     /// then pass through such surfaces).
     has_interface: bool,
+    /// Reflectance of each scene shape when the path tracer's lane kernel
+    /// (`integrator::lanes`) can render the world, else empty; see
+    /// [`World::supports_lanes`].
+    lane_reflectance: Vec<Rgb>,
 }
 
 /// A ray–surface intersection with everything shading needs.
@@ -194,6 +198,21 @@ impl<'a> World<'a> {
         let has_interface = scene.materials.iter().any(|m| matches!(m.material, Material::Interface));
         let (placement_ids, placements): (Vec<u32>, Vec<Placement>) = placements.into_iter().unzip();
         let triangles_only = top.is_triangles_only() && tlas.is_empty();
+        // The lane kernel's scenes: opaque triangles only, every material
+        // an untextured `diffuse`.
+        let lane_reflectance = if triangles_only && !has_interface {
+            scene
+                .shapes
+                .iter()
+                .map(|s| match bsdfs.get(s.material) {
+                    Some(Some(Bsdf::Diffuse { reflectance })) => Some(*reflectance),
+                    _ => None,
+                })
+                .collect::<Option<Vec<Rgb>>>()
+                .unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         World {
             scene,
             top,
@@ -208,7 +227,35 @@ impl<'a> World<'a> {
             lights,
             bsdfs,
             has_interface,
+            lane_reflectance,
         }
+    }
+
+    /// True when the path tracer can run eight paths at a time in SIMD
+    /// lanes on this world (`integrator::lanes`): only opaque triangle
+    /// meshes and no instances, every material an untextured `diffuse`.
+    /// Any lights.
+    pub fn supports_lanes(&self) -> bool {
+        !self.lane_reflectance.is_empty()
+    }
+
+    /// The triangle BVH of a [`World::supports_lanes`] world and its map
+    /// from BVH triangle to (shape, triangle).
+    #[inline(always)]
+    pub(super) fn opaque_triangles(&self) -> (&crate::accel::Bvh, &super::blas::PrimMap) {
+        self.top.opaque_triangles()
+    }
+
+    /// Light index of global triangle `prim` of the scene's shapes, or `u32::MAX`.
+    #[inline(always)]
+    pub(super) fn prim_light(&self, prim: u32) -> u32 {
+        self.prim_light[prim as usize]
+    }
+
+    /// Diffuse reflectance of scene shape `shape` of a [`World::supports_lanes`] world.
+    #[inline(always)]
+    pub(super) fn lane_reflectance(&self, shape: u32) -> Rgb {
+        self.lane_reflectance[shape as usize]
     }
 
     /// Shape by global shape id (see [`SurfaceHit::shape`]).

@@ -1,5 +1,7 @@
 //! Vector maths (re-exported from `glam`), shading frames and sampling warps.
 
+#[cfg(target_arch = "x86_64")]
+pub mod lanes;
 pub mod sampling;
 
 use glam::Vec3A;

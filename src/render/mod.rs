@@ -6,6 +6,8 @@
 
 use crate::camera::PerspectiveCamera;
 use crate::film::{Film, FilmRow, Filter, PixelBounds, SplatBuffer};
+#[cfg(target_arch = "x86_64")]
+use crate::integrator::PathLanes;
 use crate::integrator::{BdptScratch, Integrator, PathIntegrator, RayCounts, SplatTarget, World};
 use crate::math::Vec2;
 use crate::sampler::SampleStream;
@@ -29,6 +31,10 @@ pub struct RenderOptions {
     /// Leaf layout of the triangle BVHs [`render`] builds: the vertices
     /// (fastest) or indices into the meshes' vertices (less memory).
     pub leaf_layout: crate::accel::LeafLayout,
+    /// Let the path tracer run eight paths at a time in SIMD lanes where the
+    /// world supports it ([`World::supports_lanes`]); the same image either
+    /// way, bit for bit. True by default; false forces one path at a time.
+    pub lanes: bool,
 }
 
 impl RenderOptions {
@@ -40,6 +46,7 @@ impl RenderOptions {
             bounds: PixelBounds::from_crop_window(full, scene.film.crop_window),
             neumann_layers: 0,
             leaf_layout: crate::accel::LeafLayout::Vertices,
+            lanes: true,
         }
     }
 }
@@ -57,6 +64,9 @@ pub struct RenderStats {
     pub rays: u64,
     /// Instruction set the sampling loop ran with.
     pub isa: Isa,
+    /// The path tracer ran eight paths at a time in SIMD lanes
+    /// (`integrator::lanes`; [`RenderOptions::lanes`]).
+    pub lanes: bool,
     /// Bytes of the acceleration structures (set by [`render`], which builds
     /// them; 0 from [`render_world`]).
     pub accel_bytes: usize,
@@ -132,6 +142,12 @@ pub fn render_world_isa(
     let splats = matches!(integrator, Integrator::Bdpt(_)).then(|| SplatBuffer::for_film(&film));
     let n_layers = options.neumann_layers as usize;
     let rays = AtomicU64::new(0);
+    // The path tracer's lane kernel: x86-64-v3 copy only (see `render_row`).
+    let lanes = isa == Isa::X86_64V3
+        && options.lanes
+        && n_layers == 0
+        && matches!(integrator, Integrator::Path(_))
+        && world.supports_lanes();
     let ctx = RowContext {
         world,
         camera: &camera,
@@ -141,6 +157,7 @@ pub fn render_world_isa(
         options,
         full,
         n_layers,
+        lanes,
         rays: &rays,
     };
     let t0 = Instant::now();
@@ -164,6 +181,7 @@ pub fn render_world_isa(
             samples,
             rays: rays.load(Ordering::Relaxed),
             isa,
+            lanes,
             accel_bytes: 0,
         },
     )
@@ -179,14 +197,38 @@ struct RowContext<'a> {
     options: &'a RenderOptions,
     full: (u32, u32),
     n_layers: usize,
+    /// Run the path tracer's lane kernel (with a [`LaneToken`]).
+    lanes: bool,
     rays: &'a AtomicU64,
 }
 
 /// Renders every sample of one film row. Inlined into each [`Isa`]
 /// variant, so the whole path-tracing (and direct-lighting) loop is
 /// compiled once per instruction set; BDPT's subpath code stays baseline.
+///
+/// With `lanes` (only the x86-64-v3 copy passes it: the lane kernel's
+/// 256-bit arithmetic is inlined only there) the path tracer runs eight
+/// paths at a time where the world supports it.
 #[inline(always)]
-fn render_row(ctx: &RowContext, mut row: FilmRow) {
+fn render_row(ctx: &RowContext, row: FilmRow, lanes: Option<LaneToken>) {
+    #[cfg(target_arch = "x86_64")]
+    if let (true, Integrator::Path(path), Some(t)) = (ctx.lanes, ctx.integrator, lanes) {
+        return render_row_lanes(ctx, path, row, t);
+    }
+    let _ = lanes;
+    render_row_paths(ctx, row)
+}
+
+/// What lets [`render_row`] use the lane kernel: the AVX2 token on x86-64,
+/// a type with no values elsewhere.
+#[cfg(target_arch = "x86_64")]
+type LaneToken = crate::math::lanes::Avx2;
+#[cfg(not(target_arch = "x86_64"))]
+type LaneToken = std::convert::Infallible;
+
+/// [`render_row`] one path at a time.
+#[inline(always)]
+fn render_row_paths(ctx: &RowContext, mut row: FilmRow) {
     let (world, scene) = (ctx.world, ctx.world.scene);
     let (kind, seed) = (scene.sampler.kind, scene.sampler.seed);
     let y = row.y;
@@ -215,6 +257,62 @@ fn render_row(ctx: &RowContext, mut row: FilmRow) {
             };
             row.add_sample(x, fs.weight, l, &layers);
         }
+    }
+    ctx.rays.fetch_add(counts.total(), Ordering::Relaxed);
+}
+
+/// [`render_row`] with the path tracer's lane kernel: eight paths at a time
+/// ([`PathIntegrator::bounce_lanes`]). A lane whose path ends takes the
+/// row's next camera sample, so the lanes stay full; the radiance of each
+/// sample is kept and added to the film in the order of
+/// [`render_row_paths`], so the pixels' sums are the same bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t: LaneToken) {
+    use crate::math::lanes::W;
+    let (world, scene) = (ctx.world, ctx.world.scene);
+    let (kind, seed) = (scene.sampler.kind, scene.sampler.seed);
+    let y = row.y;
+    let xs = row.x_range();
+    let samples = ctx.options.samples.clone();
+    let spp = samples.len();
+    let n = xs.len() * spp;
+    // (radiance, filter weight) of each of the row's samples, pixel-major.
+    let mut results = vec![(Rgb::ZERO, 0.0f32); n];
+    let mut counts = RayCounts::default();
+    let mut lanes = PathLanes::default();
+    let mut streams = [SampleStream::new(kind, seed, 0, 0); W];
+    let mut slot = [0usize; W];
+    let mut next = 0usize;
+    loop {
+        let mut free = !lanes.active & ((1 << W) - 1);
+        while free != 0 && next < n {
+            let i = free.trailing_zeros() as usize;
+            free &= free - 1;
+            let x = xs.start + (next / spp) as u32;
+            let s = samples.start + (next % spp) as u32;
+            let pixel = y as u64 * ctx.full.0 as u64 + x as u64;
+            let mut stream = SampleStream::new(kind, seed, pixel, s);
+            let fs = ctx.filter.sample(stream.next_2d());
+            let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
+            lanes.start(i, ctx.camera.generate_ray(p_film));
+            streams[i] = stream;
+            results[next].1 = fs.weight;
+            slot[i] = next;
+            next += 1;
+        }
+        if lanes.active == 0 {
+            break;
+        }
+        let mut ended = path.bounce_lanes(t, world, &mut lanes, &mut streams, &mut counts);
+        while ended != 0 {
+            let i = ended.trailing_zeros() as usize;
+            ended &= ended - 1;
+            results[slot[i]].0 = lanes.radiance(i);
+        }
+    }
+    for (k, &(l, w)) in results.iter().enumerate() {
+        row.add_sample(xs.start + (k / spp) as u32, w, l, &[]);
     }
     ctx.rays.fetch_add(counts.total(), Ordering::Relaxed);
 }
@@ -284,7 +382,7 @@ impl Isa {
             // that the processor has every feature the variant is compiled
             // with.
             Isa::X86_64V3 => unsafe { render_row_x86_64_v3(ctx, row) },
-            _ => render_row(ctx, row),
+            _ => render_row(ctx, row, None),
         }
     }
 }
@@ -293,5 +391,5 @@ impl Isa {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
 fn render_row_x86_64_v3(ctx: &RowContext, row: FilmRow) {
-    render_row(ctx, row)
+    render_row(ctx, row, LaneToken::detect())
 }
