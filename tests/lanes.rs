@@ -17,10 +17,7 @@ Sampler "SAMPLER" "integer pixelsamples" 6
 Integrator "path" "integer maxdepth" MAXDEPTH "integer rrdepth" RRDEPTH
 Film "rgb" "integer xresolution" 24 "integer yresolution" 20
 WorldBegin
-LightSource "point" "point3 from" [0.5 1.7 0.5] "rgb I" [0.8 0.6 0.4]
-LightSource "spot" "point3 from" [-0.6 1.9 0.2] "point3 to" [0 0 0] "float coneangle" 40 "rgb I" [1 1 2]
-LightSource "distant" "point3 from" [1 3 2] "point3 to" [0 0 0] "rgb L" [0.2 0.2 0.2]
-LightSource "infinite" "rgb L" [0.05 0.1 0.2]
+OTHER_LIGHTS
 Material "diffuse" "rgb reflectance" [0.7 0.7 0.7]
 Shape "trianglemesh" "integer indices" [0 1 2 0 2 3]
     "point3 P" [-1 0 -1  1 0 -1  1 0 1  -1 0 1]
@@ -37,11 +34,27 @@ Material "diffuse" "rgb reflectance" [0.8 0.3 0.2]
 Shape "trianglemesh" "integer indices" [0 1 2 0 2 3  4 5 6 4 6 7  0 4 7 0 7 3]
     "point3 P" [-0.3 0 -0.3  0.3 0 -0.3  0.3 0.6 -0.3  -0.3 0.6 -0.3
                 -0.3 0 0.3  0.3 0 0.3  0.3 0.6 0.3  -0.3 0.6 0.3]
+"#;
+
+/// Lights other than area lights.
+const OTHER_LIGHTS: &str = r#"
+LightSource "point" "point3 from" [0.5 1.7 0.5] "rgb I" [0.8 0.6 0.4]
+LightSource "spot" "point3 from" [-0.6 1.9 0.2] "point3 to" [0 0 0] "float coneangle" 40 "rgb I" [1 1 2]
+LightSource "distant" "point3 from" [1 3 2] "point3 to" [0 0 0] "rgb L" [0.2 0.2 0.2]
+LightSource "infinite" "rgb L" [0.05 0.1 0.2]
+"#;
+
+/// A one-sided square lamp under the ceiling (one parallelogram light).
+const LAMP: &str = r#"
 AttributeBegin
 AreaLightSource "diffuse" "rgb L" [6 5 4]
 Shape "trianglemesh" "integer indices" [0 1 2 0 2 3]
     "point3 P" [-0.3 1.99 -0.3  0.3 1.99 -0.3  0.3 1.99 0.3  -0.3 1.99 0.3]
 AttributeEnd
+"#;
+
+/// A two-sided triangle light standing in the room.
+const TRIANGLE_LAMP: &str = r#"
 AttributeBegin
 AreaLightSource "diffuse" "rgb L" [1 2 3] "bool twosided" true
 Shape "trianglemesh" "integer indices" [0 1 2]
@@ -50,7 +63,12 @@ AttributeEnd
 "#;
 
 fn room(sampler: &str, max_depth: u32, rr_depth: u32, extra: &str) -> Scene {
+    room_lit(sampler, max_depth, rr_depth, &format!("{LAMP}{TRIANGLE_LAMP}{extra}"), OTHER_LIGHTS)
+}
+
+fn room_lit(sampler: &str, max_depth: u32, rr_depth: u32, extra: &str, other_lights: &str) -> Scene {
     let src = ROOM
+        .replace("OTHER_LIGHTS", other_lights)
         .replace("SAMPLER", sampler)
         .replace("MAXDEPTH", &max_depth.to_string())
         .replace("RRDEPTH", &rr_depth.to_string())
@@ -87,6 +105,17 @@ fn lane_kernel_is_bit_identical_on_every_light_kind() {
     {
         let scene = room(sampler, max_depth, rr_depth, "");
         lanes_match_paths(&scene, &format!("room, {sampler}, maxdepth {max_depth}, rrdepth {rr_depth}"));
+    }
+}
+
+#[test]
+fn lane_kernel_is_bit_identical_with_a_single_area_light() {
+    // One light: chosen with probability 1, sampled without a per-lane choice.
+    for (lamp, what) in [(LAMP, "one parallelogram lamp"), (TRIANGLE_LAMP, "one two-sided triangle")] {
+        for (max_depth, rr_depth) in [(5, 3), (65, 1)] {
+            let scene = room_lit("sobol", max_depth, rr_depth, lamp, "");
+            lanes_match_paths(&scene, &format!("room, {what}, maxdepth {max_depth}, rrdepth {rr_depth}"));
+        }
     }
 }
 

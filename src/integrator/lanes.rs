@@ -338,27 +338,101 @@ impl PathIntegrator {
             }
         }
 
-        // Next-event estimation: a light sample per lane (a black diffuse
-        // surface counts as specular and takes none, as in `bounce`).
+        // Next-event estimation: a light chosen per lane (a black diffuse
+        // surface counts as specular and takes none, as in `bounce`); a
+        // point on an area triangle or parallelogram in lanes, other
+        // lights' samples lane by lane.
         let (p_l, ns_l) = (p.lanes(), ns.lanes());
         let (mut lp, mut ln, mut lwi) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3], [[0.0f32; W]; 3]);
         let (mut lrad, mut lpdf, mut ldelta) = ([[0.0f32; W]; 3], [1.0f32; W], 0u32);
-        let mut sampled = 0u32;
-        for i in lanes_of(live & !black) {
-            let ul = Vec2::new(u[0][i], u[1][i]);
-            let Some(ls) = world.lights.sample(lane3(&p_l, i), lane3(&ns_l, i), u[4][i], ul) else { continue };
-            sampled |= 1 << i;
-            set_lane3(&mut lp, i, ls.p);
-            set_lane3(&mut ln, i, ls.n);
-            set_lane3(&mut lwi, i, ls.wi);
-            set_rgb_lane(&mut lrad, i, ls.radiance);
-            lpdf[i] = ls.pdf;
-            ldelta |= (ls.is_delta as u32) << i;
+        let mut tv = [[[0.0f32; W]; 3]; 3];
+        let (mut tn, mut tl) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+        let (mut tarea, mut tpmf, mut talpha) = ([1.0f32; W], [0.0f32; W], [1.0f32; W]);
+        let (mut sampled, mut tri, mut two_sided, mut par) = (0u32, 0u32, 0u32, 0u32);
+        let single = world.lights.single_triangle();
+        let per_lane = if single.is_some() { 0 } else { live & !black };
+        for i in lanes_of(per_lane) {
+            let (pr, nr) = (lane3(&p_l, i), lane3(&ns_l, i));
+            match world.lights.select_triangle(pr, nr, u[4][i]) {
+                None => {}
+                Some((pmf, Some((l, alpha)))) => {
+                    tri |= 1 << i;
+                    for (k, v) in l.v.iter().enumerate() {
+                        set_lane3(&mut tv[k], i, *v);
+                    }
+                    set_lane3(&mut tn, i, l.n);
+                    set_rgb_lane(&mut tl, i, l.radiance);
+                    (tarea[i], tpmf[i], talpha[i]) = (l.area, pmf, alpha);
+                    two_sided |= (l.two_sided as u32) << i;
+                    par |= (l.parallelogram as u32) << i;
+                }
+                Some((_, None)) => {
+                    let Some(ls) = world.lights.sample(pr, nr, u[4][i], Vec2::new(u[0][i], u[1][i])) else { continue };
+                    sampled |= 1 << i;
+                    set_lane3(&mut lp, i, ls.p);
+                    set_lane3(&mut ln, i, ls.n);
+                    set_lane3(&mut lwi, i, ls.wi);
+                    set_rgb_lane(&mut lrad, i, ls.radiance);
+                    lpdf[i] = ls.pdf;
+                    ldelta |= (ls.is_delta as u32) << i;
+                }
+            }
+        }
+        let (mut lp, mut ln, mut lwi) = (t.load_v(&lp), t.load_v(&ln), t.load_v(&lwi));
+        let mut lrad = lrad.map(|c| t.load(&c));
+        let mut lpdf = t.load(&lpdf);
+        // The one light of the scene (the common case): no choice to make
+        // (`select` gives it probability 1), its data the same in all lanes.
+        let splat3 = |v: Vec3| V8 { x: t.splat(v.x), y: t.splat(v.y), z: t.splat(v.z) };
+        let light_data = match single {
+            Some((l, alpha)) => {
+                tri = live & !black;
+                two_sided = if l.two_sided { u32::MAX } else { 0 };
+                par = if l.parallelogram { u32::MAX } else { 0 };
+                let rgb = [t.splat(l.radiance.r), t.splat(l.radiance.g), t.splat(l.radiance.b)];
+                (l.v.map(splat3), splat3(l.n), rgb, t.splat(l.area), t.splat(1.0), t.splat(alpha))
+            }
+            None => (
+                tv.map(|v| t.load_v(&v)),
+                t.load_v(&tn),
+                tl.map(|c| t.load(&c)),
+                t.load(&tarea),
+                t.load(&tpmf),
+                t.load(&talpha),
+            ),
+        };
+        if tri != 0 {
+            // `LightSet::sample` on a `TriangleLight` (`point_a`: uniform by area).
+            let ([a, b, c], n, tl, tarea, tpmf, alpha) = light_data;
+            let (ux, uy) = (t.load(&u[0]), t.load(&u[1]));
+            let lower = ux.lt(uy);
+            let b0 = lower.select(ux / 2.0, ux - uy / 2.0);
+            let b1 = lower.select(uy - ux / 2.0, uy / 2.0);
+            let b2 = 1.0 - b0 - b1;
+            let on_tri = a * b0 + b * b1 + c * b2;
+            let on_par = a + (b - a) * ux + (c - a) * uy;
+            let q = t.mask(par).select_v(on_par, on_tri);
+            let d = q - p;
+            let dist2 = d.dot(d);
+            let dist = dist2.sqrt();
+            let wi = d / dist;
+            let cos = n.dot(-wi);
+            let emits = t.mask(two_sided) | cos.gt(zero);
+            let rad = tl.map(|c| emits.select(c, zero));
+            let rad_black = (rad[0].eq(zero) & rad[1].eq(zero) & rad[2].eq(zero)).bits();
+            let ok = tri & dist2.gt(zero).bits() & !rad_black & !cos.eq(zero).bits();
+            let pdf = tpmf * dist2 / (cos.abs() * tarea);
+            let m = t.mask(ok);
+            (lp, ln, lwi) = (m.select_v(q, lp), m.select_v(n, ln), m.select_v(wi, lwi));
+            for k in 0..3 {
+                lrad[k] = m.select(rad[k] * alpha, lrad[k]);
+            }
+            lpdf = m.select(pdf, lpdf);
+            sampled |= ok;
         }
         let mut l8 = [t.load(&st.l[0]), t.load(&st.l[1]), t.load(&st.l[2])];
         let mut beta = [t.load(&st.beta[0]), t.load(&st.beta[1]), t.load(&st.beta[2])];
         if sampled != 0 {
-            let lwi = t.load_v(&lwi);
             let wi_local = frame.to_local(lwi);
             let same_side = !(lwi.dot(ng).gt(zero).bits() ^ wi_local.z.gt(zero).bits());
             let upper = wo_local.z.gt(zero) & wi_local.z.gt(zero);
@@ -366,7 +440,7 @@ impl PathIntegrator {
             let f_black = (f[0].eq(zero) & f[1].eq(zero) & f[2].eq(zero)).bits();
             let candidates = sampled & same_side & !f_black;
             if candidates != 0 {
-                let (so, sd, t_max) = spawn_ray_to(p, ng, t.load_v(&lp), t.load_v(&ln));
+                let (so, sd, t_max) = spawn_ray_to(p, ng, lp, ln);
                 let (so, sd, t_max) = (so.lanes(), sd.lanes(), t_max.to_array());
                 let mut unblocked = 0u32;
                 for i in lanes_of(candidates) {
@@ -375,14 +449,12 @@ impl PathIntegrator {
                         unblocked |= 1 << i;
                     }
                 }
-                let lpdf = t.load(&lpdf);
                 let bsdf_pdf = upper.select(wi_local.z.max(zero) * FRAC_1_PI, zero);
                 let w = t.mask(ldelta).select(t.splat(1.0), power_heuristic8(lpdf, bsdf_pdf));
                 let scale = wi_local.z.abs() * w / lpdf;
                 let add = t.mask(unblocked);
                 for k in 0..3 {
-                    let rad = t.load(&lrad[k]);
-                    l8[k] = add.select(l8[k] + beta[k] * f[k] * rad * scale, l8[k]);
+                    l8[k] = add.select(l8[k] + beta[k] * f[k] * lrad[k] * scale, l8[k]);
                 }
             }
         }

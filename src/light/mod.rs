@@ -486,6 +486,33 @@ impl LightSet {
         Some((i, self.pmf[i]))
     }
 
+    /// The first half of [`LightSet::sample`] for the path tracer's lane
+    /// kernel: the chosen light and its selection probability, and when it
+    /// is an area triangle or parallelogram, that light with its alpha (the
+    /// kernel then samples the point in SIMD lanes, as `sample` does); for
+    /// other lights the kernel calls `sample`.
+    #[inline(always)]
+    pub(crate) fn select_triangle(
+        &self,
+        p_ref: Vec3,
+        n_ref: Vec3,
+        u_light: f32,
+    ) -> Option<(f32, Option<(&TriangleLight, f32)>)> {
+        if self.is_empty() {
+            return None;
+        }
+        let (i, pmf) = self.select(p_ref, n_ref, u_light)?;
+        Some((pmf, self.lights.get(i).map(|l| (l, self.alpha.get(i).copied().unwrap_or(1.0)))))
+    }
+
+    /// The only light, when there is one and it is an area triangle or
+    /// parallelogram, with its alpha: [`LightSet::sample`] then chooses it
+    /// with probability 1 everywhere.
+    #[inline(always)]
+    pub(crate) fn single_triangle(&self) -> Option<(&TriangleLight, f32)> {
+        (self.len() == 1).then(|| self.lights.first().map(|l| (l, self.alpha.first().copied().unwrap_or(1.0))))?
+    }
+
     /// Total emitted power of the area lights (triangles and analytic shapes).
     pub fn total_power(&self) -> f32 {
         self.lights.iter().map(|l| l.power()).sum::<f32>() + self.shapes.iter().map(|l| l.power()).sum::<f32>()

@@ -411,6 +411,13 @@ impl Mul<F8> for V8 {
         V8 { x: self.x * s, y: self.y * s, z: self.z * s }
     }
 }
+impl std::ops::Div<F8> for V8 {
+    type Output = V8;
+    #[inline(always)]
+    fn div(self, s: F8) -> V8 {
+        V8 { x: self.x / s, y: self.y / s, z: self.z / s }
+    }
+}
 impl Neg for V8 {
     type Output = V8;
     #[inline(always)]
