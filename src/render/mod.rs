@@ -10,7 +10,7 @@ use crate::film::{Film, FilmRow, Filter, PixelBounds, SplatBuffer};
 use crate::integrator::PathLanes;
 use crate::integrator::{BdptScratch, Integrator, PathIntegrator, RayCounts, SplatTarget, World};
 use crate::math::Vec2;
-use crate::sampler::SampleStream;
+use crate::sampler::{PixelStreams, SampleStream};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
@@ -242,9 +242,9 @@ fn render_row_paths(ctx: &RowContext, mut row: FilmRow) {
         layers: ctx.n_layers > 0,
     });
     for x in row.x_range() {
-        let pixel = y as u64 * ctx.full.0 as u64 + x as u64;
+        let pixel = PixelStreams::new(kind, seed, y as u64 * ctx.full.0 as u64 + x as u64);
         for s in ctx.options.samples.clone() {
-            let mut stream = SampleStream::new(kind, seed, pixel, s);
+            let mut stream = pixel.sample(s);
             let fs = ctx.filter.sample(stream.next_2d());
             let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
             let ray = ctx.camera.generate_ray(p_film);
@@ -284,6 +284,7 @@ fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t
     let mut streams = [SampleStream::new(kind, seed, 0, 0); W];
     let mut slot = [0usize; W];
     let mut next = 0usize;
+    let mut pixel = PixelStreams::new(kind, seed, 0);
     loop {
         let mut free = !lanes.active & ((1 << W) - 1);
         while free != 0 && next < n {
@@ -291,8 +292,10 @@ fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t
             free &= free - 1;
             let x = xs.start + (next / spp) as u32;
             let s = samples.start + (next % spp) as u32;
-            let pixel = y as u64 * ctx.full.0 as u64 + x as u64;
-            let mut stream = SampleStream::new(kind, seed, pixel, s);
+            if next.is_multiple_of(spp) {
+                pixel = PixelStreams::new(kind, seed, y as u64 * ctx.full.0 as u64 + x as u64);
+            }
+            let mut stream = pixel.sample(s);
             let fs = ctx.filter.sample(stream.next_2d());
             let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
             lanes.start(i, ctx.camera.generate_ray(p_film));

@@ -79,22 +79,35 @@ pub struct SampleStream {
     shuffled_rev_index: u32,
 }
 
-impl SampleStream {
-    /// Stream for sample `sample_index` of pixel `pixel` (a global pixel
-    /// index, independent of crop or tile).
-    pub fn new(kind: SamplerKind, seed: u64, pixel: u64, sample_index: u32) -> SampleStream {
-        let kind = if sample_index >= SOBOL_MAX_SAMPLES { SamplerKind::Independent } else { kind };
+/// What the streams of one pixel share: the pixel's hash and Sobol scramble
+/// seed, computed once for all its samples ([`PixelStreams::sample`] gives
+/// the same stream as [`SampleStream::new`]).
+#[derive(Clone, Copy, Debug)]
+pub struct PixelStreams {
+    kind: SamplerKind,
+    key: u64,
+    sobol_seed: u32,
+}
+
+impl PixelStreams {
+    /// The streams of pixel `pixel` (a global pixel index).
+    #[inline(always)]
+    pub fn new(kind: SamplerKind, seed: u64, pixel: u64) -> PixelStreams {
         let key = mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15)));
+        PixelStreams { kind, key, sobol_seed: sobol_seed(key, 0) }
+    }
+
+    /// The stream of sample `sample_index`.
+    #[inline(always)]
+    pub fn sample(&self, sample_index: u32) -> SampleStream {
+        let kind = if sample_index >= SOBOL_MAX_SAMPLES { SamplerKind::Independent } else { self.kind };
         let (sobol_seed, shuffled_rev_index) = match kind {
-            SamplerKind::Sobol => {
-                let s = sobol_seed(key, 0);
-                (s, sobol_shuffle(sample_index, s))
-            }
+            SamplerKind::Sobol => (self.sobol_seed, sobol_shuffle(sample_index, self.sobol_seed)),
             SamplerKind::Independent => (0, 0),
         };
         SampleStream {
             kind,
-            key,
+            key: self.key,
             sample_index,
             dimension: 0,
             buf: [0.0; 4],
@@ -102,6 +115,15 @@ impl SampleStream {
             sobol_seed,
             shuffled_rev_index,
         }
+    }
+}
+
+impl SampleStream {
+    /// Stream for sample `sample_index` of pixel `pixel` (a global pixel
+    /// index, independent of crop or tile).
+    #[inline(always)]
+    pub fn new(kind: SamplerKind, seed: u64, pixel: u64, sample_index: u32) -> SampleStream {
+        PixelStreams::new(kind, seed, pixel).sample(sample_index)
     }
 
     /// Jumps to dimension `d` (used to give each path vertex a fixed block).
