@@ -1,5 +1,6 @@
 //! End-to-end path-tracing throughput on the built-in Cornell box
-//! (`--rr-depth 1`).
+//! (`--rr-depth 1`): the x86-64-v3 loop with its eight-path lane kernel, the
+//! same loop one path at a time, and the portable loop.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use eclat::integrator::World;
@@ -29,6 +30,14 @@ fn bench_render(c: &mut Criterion) {
     for isa in isas {
         g.bench_function(format!("cornell_128px_8spp_maxdepth7 {} (samples)", isa.name()), |b| {
             b.iter(|| render_world_isa(&world, &opts, &NoProgress, isa))
+        });
+    }
+    // The x86-64-v3 loop one path at a time (`--no-lanes`): the eight-path
+    // lane kernel above runs on this scene by default.
+    if Isa::detect() == Isa::X86_64V3 && world.supports_lanes() {
+        let one = RenderOptions { lanes: false, ..opts.clone() };
+        g.bench_function("cornell_128px_8spp_maxdepth7 x86-64-v3 one path at a time (samples)", |b| {
+            b.iter(|| render_world_isa(&world, &one, &NoProgress, Isa::X86_64V3))
         });
     }
     g.finish();
