@@ -254,13 +254,19 @@ impl PathIntegrator {
             let (shape, tri) = map.get(h.prim);
             let mesh = &world.shape(shape).mesh;
             let [ia, ib, ic] = mesh.indices[tri as usize];
-            for (k, &v) in [ia, ib, ic].iter().enumerate() {
-                set_lane3(&mut vtx[k], i, mesh.positions[v as usize]);
+            // One bounds check for the three indices (the per-vertex arrays
+            // are as long as `positions`), as in `World::world_triangle_hit`.
+            let nv = mesh.positions.len();
+            assert!((ia.max(ib).max(ic) as usize) < nv, "triangle index out of range");
+            let corners = [ia as usize, ib as usize, ic as usize];
+            for (k, &v) in corners.iter().enumerate() {
+                set_lane3(&mut vtx[k], i, mesh.positions[v]);
             }
             if !mesh.normals.is_empty() {
                 with_normals |= 1 << i;
-                for (k, &v) in [ia, ib, ic].iter().enumerate() {
-                    set_lane3(&mut vtx[3 + k], i, mesh.normals[v as usize]);
+                let normals = &mesh.normals[..nv];
+                for (k, &v) in corners.iter().enumerate() {
+                    set_lane3(&mut vtx[3 + k], i, normals[v]);
                 }
             }
             (b1[i], b2[i]) = (h.b1, h.b2);
