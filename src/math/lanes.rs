@@ -284,11 +284,6 @@ impl U8 {
         unsafe { _mm256_storeu_si256(a.as_mut_ptr().cast(), self.0) };
         a
     }
-    /// All lanes `v` (the token comes from `self`).
-    #[inline(always)]
-    fn splat_like(self, v: u32) -> U8 {
-        U8(unsafe { _mm256_set1_epi32(v as i32) })
-    }
     /// Wrapping sum per lane.
     #[inline(always)]
     pub fn wrapping_add(self, o: U8) -> U8 {
@@ -335,10 +330,10 @@ impl U8 {
         // A true lane is all ones (−1): subtracting it adds one.
         U8(unsafe { _mm256_sub_epi32(self.0, U8::from_mask(m).0) })
     }
-    /// All lanes `v` as [`U8::splat_like`], public for constants.
+    /// All lanes `v` (the token comes from `self`).
     #[inline(always)]
     pub fn splat_as(self, v: u32) -> U8 {
-        self.splat_like(v)
+        U8(unsafe { _mm256_set1_epi32(v as i32) })
     }
 }
 
