@@ -7,7 +7,7 @@
 //! roulette and the next ray's offset run for all eight paths at once in
 //! [`crate::math::lanes`] arithmetic. Every lane does the IEEE operations of
 //! the one-path code in the same order, so each path, and the image, is the
-//! same bit for bit (`tests/determinism.rs` and the tests below check).
+//! same bit for bit (`tests/lanes.rs` checks).
 //!
 //! It covers the scenes where that pays and is simple to keep exact:
 //! opaque triangle meshes (with or without shading normals), every material
