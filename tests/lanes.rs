@@ -13,7 +13,7 @@ use std::path::Path;
 const ROOM: &str = r#"
 LookAt 0 1 3.2  0 1 0  0 1 0
 Camera "perspective" "float fov" 50
-Sampler "SAMPLER" "integer pixelsamples" 6
+Sampler "SAMPLER" "integer pixelsamples" SPP
 Integrator "path" "integer maxdepth" MAXDEPTH "integer rrdepth" RRDEPTH
 Film "rgb" "integer xresolution" 24 "integer yresolution" 20
 WorldBegin
@@ -67,7 +67,12 @@ fn room(sampler: &str, max_depth: u32, rr_depth: u32, extra: &str) -> Scene {
 }
 
 fn room_lit(sampler: &str, max_depth: u32, rr_depth: u32, extra: &str, other_lights: &str) -> Scene {
+    room_spp(sampler, 6, max_depth, rr_depth, extra, other_lights)
+}
+
+fn room_spp(sampler: &str, spp: u32, max_depth: u32, rr_depth: u32, extra: &str, other_lights: &str) -> Scene {
     let src = ROOM
+        .replace("SPP", &spp.to_string())
         .replace("OTHER_LIGHTS", other_lights)
         .replace("SAMPLER", sampler)
         .replace("MAXDEPTH", &max_depth.to_string())
@@ -117,6 +122,16 @@ fn lane_kernel_is_bit_identical_with_a_single_area_light() {
             lanes_match_paths(&scene, &format!("room, {what}, maxdepth {max_depth}, rrdepth {rr_depth}"));
         }
     }
+}
+
+#[test]
+fn lane_kernel_keeps_the_sample_order_beyond_its_ring() {
+    // 24 pixels × 64 samples per row is more than the 1 024 finished samples
+    // the row loop's ring holds, so it wraps around; without roulette some
+    // paths outlive many others. (A unit test in `render` fills the ring.)
+    let mut scene = room_spp("sobol", 64, 40, 40, &format!("{LAMP}{TRIANGLE_LAMP}"), "");
+    scene.film.yresolution = 3;
+    lanes_match_paths(&scene, "room, 64 spp, maxdepth 40, no roulette");
 }
 
 #[test]

@@ -263,8 +263,8 @@ fn render_row_paths(ctx: &RowContext, mut row: FilmRow) {
 
 /// [`render_row`] with the path tracer's lane kernel: eight paths at a time
 /// ([`PathIntegrator::bounce_lanes`]). A lane whose path ends takes the
-/// row's next camera sample, so the lanes stay full; the radiance of each
-/// sample is kept and added to the film in the order of
+/// row's next camera sample, so the lanes stay full; finished samples wait
+/// until every earlier one is done and reach the film in the order of
 /// [`render_row_paths`], so the pixels' sums are the same bit for bit.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
@@ -277,8 +277,14 @@ fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t
     let samples = ctx.options.samples.clone();
     let spp = samples.len();
     let n = xs.len() * spp;
-    // (radiance, filter weight) of each of the row's samples, pixel-major.
-    let mut results = vec![(Rgb::ZERO, 0.0f32); n];
+    // (radiance, filter weight, done) of the samples from the oldest one not
+    // yet on the film (sample `flushed`, pixel-major) to the newest started,
+    // in a ring: a window of about eight paths' lifetimes, not the whole row.
+    // A path that outlives the window holds back new samples until it ends.
+    let ring_len = lane_ring();
+    let mask = ring_len - 1;
+    let mut ring = vec![(Rgb::ZERO, 0.0f32, false); ring_len];
+    let mut flushed = 0usize;
     let mut counts = RayCounts::default();
     let mut lanes = PathLanes::default();
     let mut streams = [SampleStream::new(kind, seed, 0, 0); W];
@@ -287,7 +293,7 @@ fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t
     let mut pixel = PixelStreams::new(kind, seed, 0);
     loop {
         let mut free = !lanes.active & ((1 << W) - 1);
-        while free != 0 && next < n {
+        while free != 0 && next < n && next - flushed < ring_len {
             let i = free.trailing_zeros() as usize;
             free &= free - 1;
             let x = xs.start + (next / spp) as u32;
@@ -300,7 +306,7 @@ fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t
             let p_film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + fs.offset;
             lanes.start(i, ctx.camera.generate_ray(p_film));
             streams[i] = stream;
-            results[next].1 = fs.weight;
+            ring[next & mask] = (Rgb::ZERO, fs.weight, false);
             slot[i] = next;
             next += 1;
         }
@@ -311,13 +317,35 @@ fn render_row_lanes(ctx: &RowContext, path: &PathIntegrator, mut row: FilmRow, t
         while ended != 0 {
             let i = ended.trailing_zeros() as usize;
             ended &= ended - 1;
-            results[slot[i]].0 = lanes.radiance(i);
+            let r = &mut ring[slot[i] & mask];
+            (r.0, r.2) = (lanes.radiance(i), true);
+        }
+        // Finished samples to the film, in the one-path order, in batches:
+        // when the ring is nearly full, and at the end.
+        if next - flushed > ring_len - 2 * W || lanes.active == 0 {
+            while flushed < next && ring[flushed & mask].2 {
+                let (l, w, _) = ring[flushed & mask];
+                row.add_sample(xs.start + (flushed / spp) as u32, w, l, &[]);
+                flushed += 1;
+            }
         }
     }
-    for (k, &(l, w)) in results.iter().enumerate() {
-        row.add_sample(xs.start + (k / spp) as u32, w, l, &[]);
-    }
+    debug_assert_eq!(flushed, n);
     ctx.rays.fetch_add(counts.total(), Ordering::Relaxed);
+}
+
+/// Capacity of [`render_row_lanes`]'s ring of finished samples (a power of
+/// two above `2 W`; unit tests make it small to reach its limit).
+#[cfg(all(target_arch = "x86_64", not(test)))]
+#[inline(always)]
+fn lane_ring() -> usize {
+    1024
+}
+#[cfg(all(target_arch = "x86_64", test))]
+static TEST_LANE_RING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(1024);
+#[cfg(all(target_arch = "x86_64", test))]
+fn lane_ring() -> usize {
+    TEST_LANE_RING.load(Ordering::Relaxed)
 }
 
 /// True when [`Isa::detect`] chooses x86-64-v3 (checked once per process):
@@ -395,4 +423,34 @@ impl Isa {
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
 fn render_row_x86_64_v3(ctx: &RowContext, row: FilmRow) {
     render_row(ctx, row, LaneToken::detect())
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+
+    /// Samples that finish out of order wait in the lane loop's ring; when
+    /// the ring is full, new samples wait for the oldest path. With a ring
+    /// of 16 both happen all the time, and the image must still be the
+    /// one-path image bit for bit.
+    #[test]
+    fn lane_ring_limit_keeps_the_sample_order() {
+        if Isa::detect() != Isa::X86_64V3 {
+            return;
+        }
+        let mut scene = crate::scene::builtin("cornell-box").expect("built-in").expect("loads");
+        (scene.film.xresolution, scene.film.yresolution, scene.sampler.spp) = (16, 4, 64);
+        (scene.integrator.max_depth, scene.integrator.rr_depth) = (40, 40);
+        let world = World::new(&scene);
+        let on = RenderOptions::full(&scene);
+        let off = RenderOptions { lanes: false, ..on.clone() };
+        TEST_LANE_RING.store(16, Ordering::Relaxed);
+        let (a, sa) = render_world_isa(&world, &on, &NoProgress, Isa::X86_64V3);
+        TEST_LANE_RING.store(1024, Ordering::Relaxed);
+        let (b, _) = render_world_isa(&world, &off, &NoProgress, Isa::X86_64V3);
+        assert!(sa.lanes);
+        let bits =
+            |f: &Film| f.resolve().data.iter().flat_map(|c| [c.r, c.g, c.b].map(f32::to_bits)).collect::<Vec<_>>();
+        assert!(bits(&a) == bits(&b), "the lane kernel with a full ring changed the image");
+    }
 }
