@@ -25,8 +25,8 @@ pub struct PathIntegrator {
 }
 
 /// The state of one path between two ray casts: what [`PathIntegrator::li`]
-/// carries around its loop, and what the lockstep driver
-/// (`integrator::lockstep`) keeps per lane.
+/// carries around its loop; `integrator::lanes::PathLanes` keeps the same
+/// fields for eight paths, one array per coordinate.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PathState {
     /// The ray to cast next.
