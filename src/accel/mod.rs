@@ -427,24 +427,20 @@ impl Bvh {
     /// traversal of large trees (see [`PREFETCH_BYTES`]).
     #[inline(always)]
     fn intersect_isa<const AVX: bool, const IDX: bool, const PF: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.closest_by_axis::<AVX, IDX, PF, _>(ray, t_max, |_, _, _, _| true)
+        self.closest_filtered::<AVX, IDX, PF, _>(ray, t_max, |_, _, _, _| true)
     }
 
-    /// The closest-hit traversal for `ray`'s dominant axis, candidates kept
+    /// The closest-hit traversal of `ray`, candidates kept
     /// by `accept(t, b1, b2, prim)`.
     #[inline(always)]
-    fn closest_by_axis<const AVX: bool, const IDX: bool, const PF: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn closest_filtered<const AVX: bool, const IDX: bool, const PF: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
         &self,
         ray: &Ray,
         t_max: f32,
         accept: F,
     ) -> Option<Hit> {
         let wr = WatertightRay::new(ray);
-        match wr.kz {
-            0 => self.closest::<0, _, AVX, IDX, PF>(&wr, ray, t_max, accept),
-            1 => self.closest::<1, _, AVX, IDX, PF>(&wr, ray, t_max, accept),
-            _ => self.closest::<2, _, AVX, IDX, PF>(&wr, ray, t_max, accept),
-        }
+        self.closest::<_, AVX, IDX, PF>(&wr, ray, t_max, accept)
     }
 
     /// [`Bvh::intersect`] compiled for x86-64-v3, with the 256-bit node test.
@@ -526,9 +522,9 @@ impl Bvh {
     ) -> Option<Hit> {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         if self.leaves.layout == LeafLayout::Indexed {
-            self.closest_by_axis::<AVX, true, false, _>(ray, t_max, accept)
+            self.closest_filtered::<AVX, true, false, _>(ray, t_max, accept)
         } else {
-            self.closest_by_axis::<AVX, false, false, _>(ray, t_max, accept)
+            self.closest_filtered::<AVX, false, false, _>(ray, t_max, accept)
         }
     }
 
@@ -566,9 +562,9 @@ impl Bvh {
     ) -> bool {
         let accept = |t, b1, b2, prim: u32| accept(&Hit { t, b1, b2, prim });
         if self.leaves.layout == LeafLayout::Indexed {
-            self.any_by_axis::<AVX, true, _>(ray, t_max, accept)
+            self.any_filtered::<AVX, true, _>(ray, t_max, accept)
         } else {
-            self.any_by_axis::<AVX, false, _>(ray, t_max, accept)
+            self.any_filtered::<AVX, false, _>(ray, t_max, accept)
         }
     }
 
@@ -604,24 +600,20 @@ impl Bvh {
     /// `IDX` the [`LeafLayout::Indexed`] leaves.
     #[inline(always)]
     fn occluded_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> bool {
-        self.any_by_axis::<AVX, IDX, _>(ray, t_max, |_, _, _, _| true)
+        self.any_filtered::<AVX, IDX, _>(ray, t_max, |_, _, _, _| true)
     }
 
-    /// The any-hit traversal for `ray`'s dominant axis, candidates kept by
+    /// The any-hit traversal of `ray`, candidates kept by
     /// `accept(t, b1, b2, prim)`.
     #[inline(always)]
-    fn any_by_axis<const AVX: bool, const IDX: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
+    fn any_filtered<const AVX: bool, const IDX: bool, F: FnMut(f32, f32, f32, u32) -> bool>(
         &self,
         ray: &Ray,
         t_max: f32,
         accept: F,
     ) -> bool {
         let wr = WatertightRay::new(ray);
-        match wr.kz {
-            0 => self.any::<0, _, AVX, IDX>(&wr, ray, t_max, accept),
-            1 => self.any::<1, _, AVX, IDX>(&wr, ray, t_max, accept),
-            _ => self.any::<2, _, AVX, IDX>(&wr, ray, t_max, accept),
-        }
+        self.any::<_, AVX, IDX>(&wr, ray, t_max, accept)
     }
 
     /// [`Bvh::occluded`] compiled for x86-64-v3, with the 256-bit node test.

@@ -149,19 +149,13 @@ impl RayBoxes {
 }
 
 impl Bvh {
-    /// Closest-hit traversal; `K` is the ray's dominant axis; `PF`: prefetch
+    /// Closest-hit traversal (any dominant axis: `wr` holds it); `PF`: prefetch
     /// the children the slab test keeps (large trees, see `PREFETCH_BYTES`;
     /// a compile-time choice, so small trees pay nothing for it).
     #[inline(always)]
     /// `accept(t, b1, b2, prim)` filters candidate hits; a constant `true`
     /// compiles away.
-    pub(super) fn closest<
-        const K: usize,
-        F: FnMut(f32, f32, f32, u32) -> bool,
-        const AVX: bool,
-        const IDX: bool,
-        const PF: bool,
-    >(
+    pub(super) fn closest<F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool, const PF: bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
@@ -172,7 +166,7 @@ impl Bvh {
         let mut best_t = t_max;
         let mut best: Option<(u32, f32, f32)> = None;
         let mut leaf = |c: LeafRef, best_t: &mut f32, best: &mut Option<(u32, f32, f32)>| {
-            self.leaf_closest::<K, F, IDX>(wr, c, best_t, best, &mut accept)
+            self.leaf_closest::<F, IDX>(wr, c, best_t, best, &mut accept)
         };
         if let Some(root) = self.root_leaf {
             leaf(root, &mut best_t, &mut best);
@@ -257,7 +251,7 @@ impl Bvh {
     /// Closest-hit test of leaf `c`: narrows `best_t` / `best` to the
     /// nearest accepted hit (always inlined into the traversal loop).
     #[inline(always)]
-    fn leaf_closest<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const IDX: bool>(
+    fn leaf_closest<F: FnMut(f32, f32, f32, u32) -> bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         c: LeafRef,
@@ -265,7 +259,7 @@ impl Bvh {
         best: &mut Option<(u32, f32, f32)>,
         accept: &mut F,
     ) {
-        let (candidates, sheared, prims) = self.leaf_candidates::<K, IDX>(wr, c);
+        let (candidates, sheared, prims) = self.leaf_candidates::<IDX>(wr, c);
         // Ascending lanes: the scalar test sees the triangles in slot order.
         for j in lanes(candidates) {
             if let Some((t, b1, b2)) = wr.hit_lane(*best_t, &sheared, j) {
@@ -282,32 +276,28 @@ impl Bvh {
     /// the caller's triangle index of each lane; `IDX`: the leaves are
     /// [`LeafLayout::Indexed`] (vertices gathered first).
     #[inline(always)]
-    fn leaf_candidates<const K: usize, const IDX: bool>(
-        &self,
-        wr: &WatertightRay,
-        c: LeafRef,
-    ) -> (u32, Sheared4, &[u32; 4]) {
+    fn leaf_candidates<const IDX: bool>(&self, wr: &WatertightRay, c: LeafRef) -> (u32, Sheared4, &[u32; 4]) {
         if IDX {
             let block = &self.leaves.iblocks[c.block as usize];
-            let (m, sheared) = wr.candidates4::<K>(&block.vertices(&self.leaves.positions));
+            let (m, sheared) = wr.candidates4(&block.vertices(&self.leaves.positions));
             (m & c.mask, sheared, &block.prim)
         } else {
             let block = &self.leaves.blocks[c.block as usize];
-            let (m, sheared) = block.candidates::<K>(wr, c.mask);
+            let (m, sheared) = block.candidates(wr, c.mask);
             (m, sheared, &block.prim)
         }
     }
 
     /// Any-hit test of leaf `c` within `(0, t_max)` (always inlined).
     #[inline(always)]
-    fn leaf_any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const IDX: bool>(
+    fn leaf_any<F: FnMut(f32, f32, f32, u32) -> bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         c: LeafRef,
         t_max: f32,
         accept: &mut F,
     ) -> bool {
-        let (candidates, sheared, prims) = self.leaf_candidates::<K, IDX>(wr, c);
+        let (candidates, sheared, prims) = self.leaf_candidates::<IDX>(wr, c);
         for j in lanes(candidates) {
             if wr.hit_lane(t_max, &sheared, j).is_some_and(|(t, b1, b2)| accept(t, b1, b2, prims[j])) {
                 return true;
@@ -316,16 +306,16 @@ impl Bvh {
         false
     }
 
-    /// Any-hit traversal; `K` is the ray's dominant axis.
+    /// Any-hit traversal (any dominant axis: `wr` holds it).
     #[inline(always)]
-    pub(super) fn any<const K: usize, F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool>(
+    pub(super) fn any<F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
         ray: &Ray,
         t_max: f32,
         mut accept: F,
     ) -> bool {
-        let mut leaf = |c: LeafRef| self.leaf_any::<K, F, IDX>(wr, c, t_max, &mut accept);
+        let mut leaf = |c: LeafRef| self.leaf_any::<F, IDX>(wr, c, t_max, &mut accept);
         if let Some(root) = self.root_leaf {
             return leaf(root);
         }

@@ -49,8 +49,8 @@ impl TriBlock {
     /// certainly miss), and the sheared lanes that finish the test
     /// ([`WatertightRay::hit_lane`]).
     #[inline(always)]
-    pub fn candidates<const K: usize>(&self, wr: &WatertightRay, mask: u32) -> (u32, Sheared4) {
-        let (m, sheared) = wr.candidates4::<K>(&self.v);
+    pub fn candidates(&self, wr: &WatertightRay, mask: u32) -> (u32, Sheared4) {
+        let (m, sheared) = wr.candidates4(&self.v);
         (m & mask, sheared)
     }
 }

@@ -38,6 +38,17 @@ pub(crate) struct WatertightRay {
     o: Vec3,
     /// Index of the largest `|d|` component; it becomes the local `z`.
     pub(crate) kz: usize,
+    /// The axes that become the local `x` and `y` (`kz + 1`, `kz + 2`,
+    /// cyclically): [`WatertightRay::candidates4`] reads the vertex
+    /// coordinates through them at run time, so the traversal has one copy
+    /// for every axis instead of one per axis behind a branch on `kz`.
+    kx: usize,
+    /// See `kx`.
+    ky: usize,
+    /// The origin's `kx`, `ky` and `kz` coordinates, each in all four lanes
+    /// (what [`WatertightRay::candidates4`] subtracts from a block's
+    /// vertices), made once per ray instead of once per block.
+    o4: [Vec4; 3],
     /// Shear `-d.x / d.z` in the permuted frame.
     sx: f32,
     /// Shear `-d.y / d.z` in the permuted frame.
@@ -76,25 +87,21 @@ impl WatertightRay {
     /// Precomputes the permutation and shear for `ray`.
     #[inline]
     pub(crate) fn new(ray: &Ray) -> WatertightRay {
+        // The dominant axis without branches: for diffuse bounces it is a
+        // coin toss, and its two nested branches were a quarter of the path
+        // tracer's mispredicted branches (cachegrind `--branch-sim`).
+        use std::hint::select_unpredictable as select;
         let a = ray.d.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z {
-                0
-            } else {
-                2
-            }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let d = match kz {
-            0 => permute::<0>(ray.d),
-            1 => permute::<1>(ray.d),
-            _ => permute::<2>(ray.d),
-        };
+        let kz: usize = select(a.x > a.y, select(a.x > a.z, 0, 2), select(a.y > a.z, 1, 2));
+        let (kx, ky) = (select(kz == 2, 0, kz + 1), select(kz == 0, 2, kz.wrapping_sub(1)));
+        // `permute::<kz>(ray.d)`, by index (`kz + 1`, `kz + 2` into the
+        // doubled coordinates).
+        let da = [ray.d.x, ray.d.y, ray.d.z, ray.d.x, ray.d.y];
+        let d = Vec3::new(da[kz + 1], da[kz + 2], da[kz]);
         let sz = 1.0 / d.z;
-        WatertightRay { o: ray.o, kz, sx: -d.x * sz, sy: -d.y * sz, sz, adx: d.x.abs(), ady: d.y.abs() }
+        let oa = [ray.o.x, ray.o.y, ray.o.z, ray.o.x, ray.o.y];
+        let o4 = [Vec4::splat(oa[kz + 1]), Vec4::splat(oa[kz + 2]), Vec4::splat(oa[kz])];
+        WatertightRay { o: ray.o, kz, kx, ky, o4, sx: -d.x * sz, sy: -d.y * sz, sz, adx: d.x.abs(), ady: d.y.abs() }
     }
 
     /// Watertight test against one triangle, with `K == self.kz`.
@@ -209,16 +216,11 @@ impl WatertightRay {
     /// Also returns the sheared vertices and edge values, from which
     /// [`WatertightRay::hit_lane`] finishes the test of one lane.
     #[inline(always)]
-    pub(crate) fn candidates4<const K: usize>(&self, v: &[[Vec4; 3]; 3]) -> (u32, Sheared4) {
-        debug_assert_eq!(K, self.kz);
-        // Axes of the permuted frame (see `permute`).
-        let (kx, ky, kz) = match K {
-            0 => (1, 2, 0),
-            1 => (2, 0, 1),
-            _ => (0, 1, 2),
-        };
-        let o = self.o.to_array();
-        let (ox, oy, oz) = (Vec4::splat(o[kx]), Vec4::splat(o[ky]), Vec4::splat(o[kz]));
+    pub(crate) fn candidates4(&self, v: &[[Vec4; 3]; 3]) -> (u32, Sheared4) {
+        // Axes of the permuted frame (see `permute`), chosen at run time:
+        // reading `vk[kx]` costs the same as a constant index.
+        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
+        let [ox, oy, oz] = self.o4;
         let (sx, sy) = (Vec4::splat(self.sx), Vec4::splat(self.sy));
         let xy = |vk: &[Vec4; 3]| {
             let (px, py, pz) = (vk[kx] - ox, vk[ky] - oy, vk[kz] - oz);
