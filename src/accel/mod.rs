@@ -68,11 +68,11 @@ pub use boxes::BoxBvh;
 pub use embree::{EmbreeError, EmbreeIsa, EmbreeOptions, EmbreeScene};
 pub use tree::{BoxTree, BoxTreeNode};
 
-use crate::geometry::intersect::WatertightRay;
 use crate::geometry::{Aabb, Ray};
 use crate::math::{Vec3, Vec4};
 use pages::PageVec;
-use traverse::{RayBoxes, SLAB_SCALE};
+use traverse::SLAB_SCALE;
+pub(crate) use traverse::{PreparedRay, RayBoxes};
 #[cfg(test)]
 use traverse::{TraversalStack, WIDE_STACK};
 
@@ -398,36 +398,46 @@ impl Bvh {
 
     /// Closest hit with `t` in `(0, t_max)`.
     #[inline(always)]
-    #[allow(unsafe_code)]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        self.intersect_prepared(&PreparedRay::new(ray), t_max)
+    }
+
+    /// [`Bvh::intersect`] of a ray whose set-up was made beforehand.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub(crate) fn intersect_prepared(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
         if self.len == 0 {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::V3 {
             if self.prefetch {
-                return self.intersect_prefetch(ray, t_max);
+                return self.intersect_prefetch(pr, t_max);
             }
             // SAFETY: the v3 kernels are chosen only when
             // `render::v3_enabled()` holds, which checked that the processor
             // has every feature the v3 copies are compiled with.
-            return unsafe { self.intersect_v3(ray, t_max) };
+            return unsafe { self.intersect_v3(pr, t_max) };
         }
         if self.kernel != Kernel::Portable {
-            return self.intersect_indexed(ray, t_max);
+            return self.intersect_indexed(pr, t_max);
         }
         if self.prefetch {
-            return self.intersect_prefetch(ray, t_max);
+            return self.intersect_prefetch(pr, t_max);
         }
-        self.intersect_isa::<false, false, false>(ray, t_max)
+        self.intersect_isa::<false, false, false>(pr, t_max)
     }
 
     /// [`Bvh::intersect`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`],
     /// `IDX` the [`LeafLayout::Indexed`] leaves, `PF` the prefetching
     /// traversal of large trees (see [`PREFETCH_BYTES`]).
     #[inline(always)]
-    fn intersect_isa<const AVX: bool, const IDX: bool, const PF: bool>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.closest_filtered::<AVX, IDX, PF, _>(ray, t_max, |_, _, _, _| true)
+    fn intersect_isa<const AVX: bool, const IDX: bool, const PF: bool>(
+        &self,
+        pr: &PreparedRay,
+        t_max: f32,
+    ) -> Option<Hit> {
+        self.closest::<_, AVX, IDX, PF>(&pr.wr, &pr.rb, t_max, |_, _, _, _| true)
     }
 
     /// The closest-hit traversal of `ray`, candidates kept
@@ -439,43 +449,43 @@ impl Bvh {
         t_max: f32,
         accept: F,
     ) -> Option<Hit> {
-        let wr = WatertightRay::new(ray);
-        self.closest::<_, AVX, IDX, PF>(&wr, ray, t_max, accept)
+        let pr = PreparedRay::new(ray);
+        self.closest::<_, AVX, IDX, PF>(&pr.wr, &pr.rb, t_max, accept)
     }
 
     /// [`Bvh::intersect`] compiled for x86-64-v3, with the 256-bit node test.
     /// Called only after `render::v3_enabled`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-    fn intersect_v3(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_isa::<true, false, false>(ray, t_max)
+    fn intersect_v3(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, false, false>(pr, t_max)
     }
 
     /// [`Bvh::intersect_v3`] with prefetching, for large trees.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-    fn intersect_v3_prefetch(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_isa::<true, false, true>(ray, t_max)
+    fn intersect_v3_prefetch(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, false, true>(pr, t_max)
     }
 
     /// [`Bvh::intersect_v3`] for [`LeafLayout::Indexed`] leaves.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-    fn intersect_v3_indexed(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.intersect_isa::<true, true, false>(ray, t_max)
+    fn intersect_v3_indexed(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, true, false>(pr, t_max)
     }
 
     /// [`Bvh::intersect`] for [`LeafLayout::Indexed`] leaves, out of line so the
     /// callers of the common layout stay small.
     #[inline(never)]
     #[allow(unsafe_code)]
-    fn intersect_indexed(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+    fn intersect_indexed(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::V3Indexed {
             // SAFETY: as in `intersect`.
-            return unsafe { self.intersect_v3_indexed(ray, t_max) };
+            return unsafe { self.intersect_v3_indexed(pr, t_max) };
         }
-        self.intersect_isa::<false, true, false>(ray, t_max)
+        self.intersect_isa::<false, true, false>(pr, t_max)
     }
 
     /// [`Bvh::intersect`] with prefetching (vertex leaves of a large tree),
@@ -483,13 +493,13 @@ impl Bvh {
     /// pay one test of `prefetch` and nothing else.
     #[inline(never)]
     #[allow(unsafe_code)]
-    fn intersect_prefetch(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+    fn intersect_prefetch(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::V3 {
             // SAFETY: as in `intersect`.
-            return unsafe { self.intersect_v3_prefetch(ray, t_max) };
+            return unsafe { self.intersect_v3_prefetch(pr, t_max) };
         }
-        self.intersect_isa::<false, false, true>(ray, t_max)
+        self.intersect_isa::<false, false, true>(pr, t_max)
     }
 
     /// Closest hit with `t` in `(0, t_max)` among the candidate hits that
@@ -578,8 +588,14 @@ impl Bvh {
     /// True when any triangle is hit with `t` in `(0, t_max)`; returns at the
     /// first hit found.
     #[inline(always)]
-    #[allow(unsafe_code)]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        self.occluded_prepared(&PreparedRay::new(ray), t_max)
+    }
+
+    /// [`Bvh::occluded`] of a ray whose set-up was made beforehand.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub(crate) fn occluded_prepared(&self, pr: &PreparedRay, t_max: f32) -> bool {
         if self.len == 0 {
             return false;
         }
@@ -588,19 +604,19 @@ impl Bvh {
             // SAFETY: the v3 kernels are chosen only when
             // `render::v3_enabled()` holds, which checked that the processor
             // has every feature the v3 copies are compiled with.
-            return unsafe { self.occluded_v3(ray, t_max) };
+            return unsafe { self.occluded_v3(pr, t_max) };
         }
         if self.kernel != Kernel::Portable {
-            return self.occluded_indexed(ray, t_max);
+            return self.occluded_indexed(pr, t_max);
         }
-        self.occluded_isa::<false, false>(ray, t_max)
+        self.occluded_isa::<false, false>(pr, t_max)
     }
 
     /// [`Bvh::occluded`]'s traversal; `AVX` selects [`wide::WideNode::hits_avx`],
     /// `IDX` the [`LeafLayout::Indexed`] leaves.
     #[inline(always)]
-    fn occluded_isa<const AVX: bool, const IDX: bool>(&self, ray: &Ray, t_max: f32) -> bool {
-        self.any_filtered::<AVX, IDX, _>(ray, t_max, |_, _, _, _| true)
+    fn occluded_isa<const AVX: bool, const IDX: bool>(&self, pr: &PreparedRay, t_max: f32) -> bool {
+        self.any::<_, AVX, IDX>(&pr.wr, &pr.rb, t_max, |_, _, _, _| true)
     }
 
     /// The any-hit traversal of `ray`, candidates kept by
@@ -612,36 +628,36 @@ impl Bvh {
         t_max: f32,
         accept: F,
     ) -> bool {
-        let wr = WatertightRay::new(ray);
-        self.any::<_, AVX, IDX>(&wr, ray, t_max, accept)
+        let pr = PreparedRay::new(ray);
+        self.any::<_, AVX, IDX>(&pr.wr, &pr.rb, t_max, accept)
     }
 
     /// [`Bvh::occluded`] compiled for x86-64-v3, with the 256-bit node test.
     /// Called only after `render::v3_enabled`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-    fn occluded_v3(&self, ray: &Ray, t_max: f32) -> bool {
-        self.occluded_isa::<true, false>(ray, t_max)
+    fn occluded_v3(&self, pr: &PreparedRay, t_max: f32) -> bool {
+        self.occluded_isa::<true, false>(pr, t_max)
     }
 
     /// [`Bvh::occluded_v3`] for [`LeafLayout::Indexed`] leaves.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
-    fn occluded_v3_indexed(&self, ray: &Ray, t_max: f32) -> bool {
-        self.occluded_isa::<true, true>(ray, t_max)
+    fn occluded_v3_indexed(&self, pr: &PreparedRay, t_max: f32) -> bool {
+        self.occluded_isa::<true, true>(pr, t_max)
     }
 
     /// [`Bvh::occluded`] for [`LeafLayout::Indexed`] leaves, out of line so the
     /// callers of the common layout stay small.
     #[inline(never)]
     #[allow(unsafe_code)]
-    fn occluded_indexed(&self, ray: &Ray, t_max: f32) -> bool {
+    fn occluded_indexed(&self, pr: &PreparedRay, t_max: f32) -> bool {
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::V3Indexed {
             // SAFETY: as in `occluded`.
-            return unsafe { self.occluded_v3_indexed(ray, t_max) };
+            return unsafe { self.occluded_v3_indexed(pr, t_max) };
         }
-        self.occluded_isa::<false, true>(ray, t_max)
+        self.occluded_isa::<false, true>(pr, t_max)
     }
 
     /// Bounds of all (valid) triangles; [`Aabb::EMPTY`] when empty.

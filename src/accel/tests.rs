@@ -521,16 +521,17 @@ fn large_trees_prefetch_and_give_the_same_hits() {
     let bits = hit_bits;
     for k in 0..3000 {
         let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
+        let p = PreparedRay::new(&r);
         let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
-        let plain = big.intersect_isa::<false, false, false>(&r, t_max);
-        assert_eq!(bits(big.intersect_isa::<false, false, true>(&r, t_max)), bits(plain), "ray {k}");
+        let plain = big.intersect_isa::<false, false, false>(&p, t_max);
+        assert_eq!(bits(big.intersect_isa::<false, false, true>(&p, t_max)), bits(plain), "ray {k}");
         assert_eq!(bits(big.intersect(&r, t_max)), bits(plain), "ray {k}: the public query");
-        assert_eq!(big.occluded(&r, t_max), big.occluded_isa::<false, false>(&r, t_max), "ray {k}");
+        assert_eq!(big.occluded(&r, t_max), big.occluded_isa::<false, false>(&p, t_max), "ray {k}");
         #[cfg(target_arch = "x86_64")]
         if crate::render::v3_enabled() {
             #[allow(unsafe_code)]
             // SAFETY: `v3_enabled` holds.
-            let (a, b) = unsafe { (big.intersect_v3_prefetch(&r, t_max), big.intersect_v3(&r, t_max)) };
+            let (a, b) = unsafe { (big.intersect_v3_prefetch(&p, t_max), big.intersect_v3(&p, t_max)) };
             assert_eq!(bits(a), bits(b), "v3 ray {k}");
         }
         let odd = |h: &Hit| h.prim % 3 != 1;
@@ -559,19 +560,20 @@ fn portable_and_v3_traversal_agree_bit_for_bit() {
     let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
     for k in 0..4000 {
         let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
+        let p = PreparedRay::new(&r);
         let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 20.0) };
         #[allow(unsafe_code)]
         // SAFETY: `v3_enabled` holds (checked above).
-        let (v3_hit, v3_any) = unsafe { (bvh.intersect_v3(&r, t_max), bvh.occluded_v3(&r, t_max)) };
-        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false, false, false>(&r, t_max)), "ray {k}");
-        assert_eq!(v3_any, bvh.occluded_isa::<false, false>(&r, t_max), "ray {k}");
+        let (v3_hit, v3_any) = unsafe { (bvh.intersect_v3(&p, t_max), bvh.occluded_v3(&p, t_max)) };
+        assert_eq!(bits(v3_hit), bits(bvh.intersect_isa::<false, false, false>(&p, t_max)), "ray {k}");
+        assert_eq!(v3_any, bvh.occluded_isa::<false, false>(&p, t_max), "ray {k}");
         assert_eq!(bits(bvh.intersect(&r, t_max)), bits(v3_hit), "ray {k}: the public query runs the v3 copy");
         #[allow(unsafe_code)]
         // SAFETY: as above.
         let (v3_hit, v3_any) =
-            unsafe { (compact.intersect_v3_indexed(&r, t_max), compact.occluded_v3_indexed(&r, t_max)) };
-        assert_eq!(bits(v3_hit), bits(compact.intersect_isa::<false, true, false>(&r, t_max)), "indexed ray {k}");
-        assert_eq!(v3_any, compact.occluded_isa::<false, true>(&r, t_max), "indexed ray {k}");
+            unsafe { (compact.intersect_v3_indexed(&p, t_max), compact.occluded_v3_indexed(&p, t_max)) };
+        assert_eq!(bits(v3_hit), bits(compact.intersect_isa::<false, true, false>(&p, t_max)), "indexed ray {k}");
+        assert_eq!(v3_any, compact.occluded_isa::<false, true>(&p, t_max), "indexed ray {k}");
         assert_eq!(bits(compact.intersect(&r, t_max)), bits(v3_hit), "indexed ray {k}");
         // Filtered (alpha) queries: the public ones run the v3 copy.
         let odd = |h: &Hit| h.prim % 3 != 1;

@@ -125,14 +125,36 @@ fn prefetch_lines<T>(r: &T) {
 }
 
 /// Per-ray data for the slab test.
-pub(super) struct RayBoxes {
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RayBoxes {
     /// Origin, `w = 0`.
-    pub(super) o: Vec4,
+    pub(crate) o: Vec4,
     /// Inverse direction, `w = 0`. Infinite components (zero direction) are
-    /// clamped to `±f32::MAX`, so no `0 * inf = NaN` can arise.
-    pub(super) inv_d: Vec4,
+    /// clamped to `±f32::MAX` with the direction's sign, so no
+    /// `0 * inf = NaN` can arise.
+    pub(crate) inv_d: Vec4,
     /// Bit `a` set when the direction is negative along axis `a`.
-    pub(super) neg: u32,
+    pub(crate) neg: u32,
+}
+
+/// A ray made ready for [`Bvh::intersect_prepared`] and
+/// [`Bvh::occluded_prepared`]: the triangle test's permutation and shear and
+/// the slab test's inverse direction. [`PreparedRay::new`] makes it for one
+/// ray; the path tracer's lanes make eight at once, with the same values.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PreparedRay {
+    /// The watertight triangle test's set-up.
+    pub(crate) wr: WatertightRay,
+    /// The slab test's set-up.
+    pub(crate) rb: RayBoxes,
+}
+
+impl PreparedRay {
+    /// Both set-ups of `ray`.
+    #[inline(always)]
+    pub(crate) fn new(ray: &Ray) -> PreparedRay {
+        PreparedRay { wr: WatertightRay::new(ray), rb: RayBoxes::new(ray) }
+    }
 }
 
 impl RayBoxes {
@@ -158,11 +180,10 @@ impl Bvh {
     pub(super) fn closest<F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool, const PF: bool>(
         &self,
         wr: &WatertightRay,
-        ray: &Ray,
+        rb: &RayBoxes,
         t_max: f32,
         mut accept: F,
     ) -> Option<Hit> {
-        let rb = RayBoxes::new(ray);
         let mut best_t = t_max;
         let mut best: Option<(u32, f32, f32)> = None;
         let mut leaf = |c: LeafRef, best_t: &mut f32, best: &mut Option<(u32, f32, f32)>| {
@@ -176,7 +197,7 @@ impl Bvh {
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
-            let (mask, near) = node_hits::<AVX>(node, &rb, best_t);
+            let (mask, near) = node_hits::<AVX>(node, rb, best_t);
             // Leaf lanes are collected for the nearest-first pass below; the
             // nearest interior child is entered, the others pushed with
             // their entry distance.
@@ -311,7 +332,7 @@ impl Bvh {
     pub(super) fn any<F: FnMut(f32, f32, f32, u32) -> bool, const AVX: bool, const IDX: bool>(
         &self,
         wr: &WatertightRay,
-        ray: &Ray,
+        rb: &RayBoxes,
         t_max: f32,
         mut accept: F,
     ) -> bool {
@@ -319,12 +340,11 @@ impl Bvh {
         if let Some(root) = self.root_leaf {
             return leaf(root);
         }
-        let rb = RayBoxes::new(ray);
         let mut stack = TraversalStack::<u32>::new();
         let mut idx = 0usize;
         loop {
             let node = &self.wide[idx];
-            let (mask, _) = node_hits::<AVX>(node, &rb, t_max);
+            let (mask, _) = node_hits::<AVX>(node, rb, t_max);
             let mut next = u32::MAX;
             for k in lanes(mask) {
                 let (index, count) = (node.index[k], node.count[k]);

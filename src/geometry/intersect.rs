@@ -45,10 +45,9 @@ pub(crate) struct WatertightRay {
     kx: usize,
     /// See `kx`.
     ky: usize,
-    /// The origin's `kx`, `ky` and `kz` coordinates, each in all four lanes
-    /// (what [`WatertightRay::candidates4`] subtracts from a block's
-    /// vertices), made once per ray instead of once per block.
-    o4: [Vec4; 3],
+    /// The origin's `kx`, `ky` and `kz` coordinates (what
+    /// [`WatertightRay::candidates4`] subtracts from a block's vertices).
+    op: [f32; 3],
     /// Shear `-d.x / d.z` in the permuted frame.
     sx: f32,
     /// Shear `-d.y / d.z` in the permuted frame.
@@ -100,8 +99,21 @@ impl WatertightRay {
         let d = Vec3::new(da[kz + 1], da[kz + 2], da[kz]);
         let sz = 1.0 / d.z;
         let oa = [ray.o.x, ray.o.y, ray.o.z, ray.o.x, ray.o.y];
-        let o4 = [Vec4::splat(oa[kz + 1]), Vec4::splat(oa[kz + 2]), Vec4::splat(oa[kz])];
-        WatertightRay { o: ray.o, kz, kx, ky, o4, sx: -d.x * sz, sy: -d.y * sz, sz, adx: d.x.abs(), ady: d.y.abs() }
+        let op = [oa[kz + 1], oa[kz + 2], oa[kz]];
+        WatertightRay { o: ray.o, kz, kx, ky, op, sx: -d.x * sz, sy: -d.y * sz, sz, adx: d.x.abs(), ady: d.y.abs() }
+    }
+
+    /// The ray [`WatertightRay::new`] makes for origin `o`, from values
+    /// computed elsewhere (the path tracer's lanes do eight rays at once):
+    /// the dominant axis `kz`, the origin `op` and the direction `dp` in the
+    /// permuted frame, and `sz = 1 / dp[2]`. With `new`'s operations on the
+    /// same input they give the same ray bit for bit.
+    #[inline(always)]
+    pub(crate) fn from_permuted(o: Vec3, kz: usize, op: [f32; 3], dp: [f32; 2], sz: f32) -> WatertightRay {
+        use std::hint::select_unpredictable as select;
+        let (kx, ky) = (select(kz == 2, 0, kz + 1), select(kz == 0, 2, kz.wrapping_sub(1)));
+        let [dx, dy] = dp;
+        WatertightRay { o, kz, kx, ky, op, sx: -dx * sz, sy: -dy * sz, sz, adx: dx.abs(), ady: dy.abs() }
     }
 
     /// Watertight test against one triangle, with `K == self.kz`.
@@ -220,7 +232,7 @@ impl WatertightRay {
         // Axes of the permuted frame (see `permute`), chosen at run time:
         // reading `vk[kx]` costs the same as a constant index.
         let (kx, ky, kz) = (self.kx, self.ky, self.kz);
-        let [ox, oy, oz] = self.o4;
+        let [ox, oy, oz] = self.op.map(Vec4::splat);
         let (sx, sy) = (Vec4::splat(self.sx), Vec4::splat(self.sy));
         let xy = |vk: &[Vec4; 3]| {
             let (px, py, pz) = (vk[kx] - ox, vk[ky] - oy, vk[kz] - oz);

@@ -16,11 +16,12 @@
 //! [`PathIntegrator::li`].
 
 use super::{PathIntegrator, RayCounts, World};
-use crate::geometry::intersect::{OFFSET_ABS, OFFSET_REL};
+use crate::accel::{PreparedRay, RayBoxes};
+use crate::geometry::intersect::{WatertightRay, OFFSET_ABS, OFFSET_REL};
 use crate::geometry::Ray;
 use crate::math::lanes::{lane3, set_lane3, Avx2, F8, V8, W};
 use crate::math::sampling::power_heuristic;
-use crate::math::{Vec2, Vec3};
+use crate::math::{Vec2, Vec3, Vec4};
 use crate::sampler::{SampleStream, CAMERA_DIMENSIONS, DIMENSIONS_PER_BOUNCE};
 use crate::spectrum::Rgb;
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -59,6 +60,83 @@ fn lanes_of(mut m: u32) -> impl Iterator<Item = usize> {
             i
         })
     })
+}
+
+/// The set-up of eight rays for the BVH traversal (`PreparedRay::new` of
+/// each), made in lanes by [`Prepared8::new`]: the dominant axis, the
+/// permutation, the reciprocals and the slab test's clamp, with the scalar
+/// code's IEEE operations, so the same values bit for bit. One array per
+/// coordinate; [`Prepared8::ray`] assembles lane `i`'s.
+struct Prepared8 {
+    /// `WatertightRay`'s dominant axis per lane.
+    kz: [u32; W],
+    /// The origin in the permuted frame.
+    op: [[f32; W]; 3],
+    /// The direction's permuted `x` and `y`.
+    dp: [[f32; W]; 2],
+    /// `1 / ` the direction's permuted `z`.
+    sz: [f32; W],
+    /// `RayBoxes`' clamped reciprocal direction.
+    inv: [[f32; W]; 3],
+    /// Bit `i` of entry `a`: lane `i`'s direction is negative along axis `a`.
+    neg: [u32; 3],
+}
+
+impl Prepared8 {
+    /// The set-up of the rays with origins `o` and directions `d`.
+    #[inline(always)]
+    fn new(t: Avx2, o: &[[f32; W]; 3], d: &[[f32; W]; 3]) -> Prepared8 {
+        // No closures here: they would not inherit the caller's AVX2 and
+        // would be called, not inlined.
+        let (ox, oy, oz) = (t.load(&o[0]), t.load(&o[1]), t.load(&o[2]));
+        let (dx, dy, dz) = (t.load(&d[0]), t.load(&d[1]), t.load(&d[2]));
+        // `WatertightRay::new`: the dominant axis `kz` (0 where `is0`, 1
+        // where `is1`, else 2) and the cyclic permutation that makes it `z`:
+        // `(y, z, x)` for 0, `(z, x, y)` for 1.
+        let (ax, ay, az) = (dx.abs(), dy.abs(), dz.abs());
+        let xy = ax.gt(ay);
+        let (is0, is1) = (xy & ax.gt(az), !xy & ay.gt(az));
+        let kz = is0.select_u(t.splat_u(0), is1.select_u(t.splat_u(1), t.splat_u(2)));
+        let dpx = is0.select(dy, is1.select(dz, dx));
+        let dpy = is0.select(dz, is1.select(dx, dy));
+        let dpz = is0.select(dx, is1.select(dy, dz));
+        let opx = is0.select(oy, is1.select(oz, ox));
+        let opy = is0.select(oz, is1.select(ox, oy));
+        let opz = is0.select(ox, is1.select(oy, oz));
+        let one = t.splat(1.0);
+        // `RayBoxes::new`: reciprocals, non-finite ones clamped to
+        // `±f32::MAX` with the direction's sign (`copysign`).
+        let (max, sign) = (t.splat_u(f32::MAX.to_bits()), t.splat_u(0x8000_0000));
+        let (ix, iy, iz) = (one / dx, one / dy, one / dz);
+        let ix = ix.is_finite().select(ix, F8::from_bits(max.or(dx.to_bits().and(sign))));
+        let iy = iy.is_finite().select(iy, F8::from_bits(max.or(dy.to_bits().and(sign))));
+        let iz = iz.is_finite().select(iz, F8::from_bits(max.or(dz.to_bits().and(sign))));
+        let zero = t.splat(0.0);
+        Prepared8 {
+            kz: kz.to_array(),
+            op: [opx.to_array(), opy.to_array(), opz.to_array()],
+            dp: [dpx.to_array(), dpy.to_array()],
+            sz: (one / dpz).to_array(),
+            inv: [ix.to_array(), iy.to_array(), iz.to_array()],
+            neg: [dx.lt(zero).bits(), dy.lt(zero).bits(), dz.lt(zero).bits()],
+        }
+    }
+
+    /// Lane `i`'s set-up, for the ray with origin `o`.
+    #[inline(always)]
+    fn ray(&self, i: usize, o: Vec3) -> PreparedRay {
+        let op = [self.op[0][i], self.op[1][i], self.op[2][i]];
+        let dp = [self.dp[0][i], self.dp[1][i]];
+        let neg = (self.neg[0] >> i & 1) | (self.neg[1] >> i & 1) << 1 | (self.neg[2] >> i & 1) << 2;
+        PreparedRay {
+            wr: WatertightRay::from_permuted(o, self.kz[i] as usize, op, dp, self.sz[i]),
+            rb: RayBoxes {
+                o: o.extend(0.0),
+                inv_d: Vec4::new(self.inv[0][i], self.inv[1][i], self.inv[2][i], 0.0),
+                neg,
+            },
+        }
+    }
 }
 
 /// Lane `i` of three channel arrays as a colour.
@@ -246,10 +324,11 @@ impl PathIntegrator {
         let mut light = [u32::MAX; W];
         let mut refl = [[0.0f32; W]; 3];
         let (mut hit, mut with_normals) = (0u32, 0u32);
+        let prepared = Prepared8::new(t, &st.o, &st.d);
         for i in lanes_of(act) {
             rays.closest += 1;
-            let ray = Ray::new(lane3(&st.o, i), lane3(&st.d, i));
-            let Some(h) = bvh.intersect(&ray, f32::INFINITY) else { continue };
+            let ray = prepared.ray(i, lane3(&st.o, i));
+            let Some(h) = bvh.intersect_prepared(&ray, f32::INFINITY) else { continue };
             hit |= 1 << i;
             let (shape, tri) = map.get(h.prim);
             let mesh = &world.shape(shape).mesh;
@@ -449,9 +528,12 @@ impl PathIntegrator {
                 let (so, sd, t_max) = spawn_ray_to(p, ng, lp, ln);
                 let (so, sd, t_max) = (so.lanes(), sd.lanes(), t_max.to_array());
                 let mut unblocked = 0u32;
+                let prepared = Prepared8::new(t, &so, &sd);
                 for i in lanes_of(candidates) {
                     rays.shadow += 1;
-                    if !world.shadow_blocked(&Ray::new(lane3(&so, i), lane3(&sd, i)), t_max[i]) {
+                    // `World::shadow_blocked` of a world without interfaces
+                    // (`World::supports_lanes`).
+                    if !bvh.occluded_prepared(&prepared.ray(i, lane3(&so, i)), t_max[i]) {
                         unblocked |= 1 << i;
                     }
                 }
@@ -497,5 +579,39 @@ impl PathIntegrator {
         let ended = act & !live;
         st.active = live;
         ended
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prepared_lanes_match_the_one_ray_set_up() {
+        let Some(t) = Avx2::detect() else { return };
+        // Random rays, and directions with zero, negative-zero, tied,
+        // infinite and NaN components (each axis dominant in turn).
+        let special = [0.0, -0.0, 1.0, -1.0, 0.5, f32::INFINITY, f32::NEG_INFINITY, f32::NAN];
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = crate::sampler::mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
+        };
+        for round in 0..400 {
+            let (mut o, mut d) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+            for i in 0..W {
+                for a in 0..3 {
+                    o[a][i] = next();
+                    d[a][i] = if round % 4 == 0 { special[(round / 4 + 3 * i + a) % special.len()] } else { next() };
+                }
+            }
+            let lanes = Prepared8::new(t, &o, &d);
+            for i in 0..W {
+                let ray = Ray::new(lane3(&o, i), lane3(&d, i));
+                let (a, b) = (lanes.ray(i, ray.o), PreparedRay::new(&ray));
+                // Debug shows every field, -0.0 and NaN included.
+                assert_eq!(format!("{a:?}"), format!("{b:?}"), "round {round}, lane {i}, ray {ray:?}");
+            }
+        }
     }
 }
