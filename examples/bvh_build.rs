@@ -7,17 +7,21 @@
 //! RAYON_NUM_THREADS=1 valgrind --tool=callgrind target/release/examples/bvh_build 1
 //! RAYON_NUM_THREADS=1 valgrind --tool=callgrind target/release/examples/bvh_build 0  # generation only
 //! target/release/examples/bvh_build 1 --checksum
+//! target/release/examples/bvh_build 1 --scene ../shared/scenes/cornell-box/scene-v4.pbrt
 //! ```
 //!
 //! The argument is the number of builds (0 builds nothing: subtract that
 //! run's instructions to get the build's own). `--checksum` traces 20 000
 //! rays into the last tree and prints a hash of every closest hit, which
 //! stays the same when a change leaves the tree unchanged. `--shuffle` builds
-//! over the triangles in a random order instead of the mesh's.
+//! over the triangles in a random order instead of the mesh's. `--scene FILE`
+//! builds over a pbrt scene's mesh shapes instead, joined into one indexed
+//! mesh (opaque shapes first, as the renderer does), and prints the SAH cost
+//! of the renderer's triangle tree.
 
 use std::time::Instant;
 
-use eclat::accel::Bvh;
+use eclat::accel::{Bvh, LeafLayout};
 
 #[path = "../benches/common/sphere.rs"]
 mod sphere;
@@ -37,8 +41,42 @@ fn checksum(bvh: &Bvh) -> u64 {
     sum
 }
 
+/// The mesh shapes of the pbrt scene `path` joined into one indexed mesh,
+/// opaque shapes first (the renderer's triangle BVH input).
+fn scene_mesh(path: &str) -> (Vec<eclat::math::Vec3>, Vec<[u32; 3]>) {
+    let scene = eclat::scene::load(std::path::Path::new(path)).unwrap_or_else(|e| {
+        eprintln!("{path}: {e}");
+        std::process::exit(1);
+    });
+    let meshes = scene.shapes.iter().filter(|s| matches!(s.surface, eclat::scene::Surface::Mesh));
+    let (opaque, cut): (Vec<_>, Vec<_>) = meshes.partition(|s| s.is_opaque());
+    let (mut positions, mut indices) = (Vec::new(), Vec::new());
+    for s in opaque.into_iter().chain(cut) {
+        let base = positions.len() as u32;
+        positions.extend_from_slice(&s.mesh.positions);
+        indices.extend(s.mesh.indices.iter().map(|t| t.map(|i| i + base)));
+    }
+    (positions, indices)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(k) = args.iter().position(|a| a == "--scene") {
+        let Some(path) = args.get(k + 1) else {
+            eprintln!("usage: bvh_build --scene FILE");
+            std::process::exit(2);
+        };
+        let (positions, indices) = scene_mesh(path);
+        let bvh = Bvh::build_indexed(&positions, &indices, LeafLayout::Vertices);
+        println!(
+            "{path}: {} triangles, {} nodes, SAH {:.4}, {} bytes",
+            indices.len(),
+            bvh.node_count(),
+            bvh.sah_cost(),
+            bvh.memory_bytes()
+        );
+        return;
+    }
     let builds: usize = match args.iter().find(|a| !a.starts_with("--")).map(|a| a.parse()) {
         None => 1,
         Some(Ok(n)) => n,
