@@ -103,17 +103,15 @@ impl WatertightRay {
         WatertightRay { o: ray.o, kz, kx, ky, op, sx: -d.x * sz, sy: -d.y * sz, sz, adx: d.x.abs(), ady: d.y.abs() }
     }
 
-    /// The ray [`WatertightRay::new`] makes for origin `o`, from values
-    /// computed elsewhere (the path tracer's lanes do eight rays at once):
-    /// the dominant axis `kz`, the origin `op` and the direction `dp` in the
-    /// permuted frame, and `sz = 1 / dp[2]`. With `new`'s operations on the
-    /// same input they give the same ray bit for bit.
+    /// A ray from its fields as [`WatertightRay::new`] computes them (the
+    /// path tracer's lanes compute them for eight rays at once, with the
+    /// same operations): origin `o`, the axes `k = [kx, ky, kz]`, the
+    /// origin `op` in the permuted frame, and `s = [sx, sy, sz, adx, ady]`.
     #[inline(always)]
-    pub(crate) fn from_permuted(o: Vec3, kz: usize, op: [f32; 3], dp: [f32; 2], sz: f32) -> WatertightRay {
-        use std::hint::select_unpredictable as select;
-        let (kx, ky) = (select(kz == 2, 0, kz + 1), select(kz == 0, 2, kz.wrapping_sub(1)));
-        let [dx, dy] = dp;
-        WatertightRay { o, kz, kx, ky, op, sx: -dx * sz, sy: -dy * sz, sz, adx: dx.abs(), ady: dy.abs() }
+    pub(crate) fn from_parts(o: Vec3, k: [usize; 3], op: [f32; 3], s: [f32; 5]) -> WatertightRay {
+        let [kx, ky, kz] = k;
+        let [sx, sy, sz, adx, ady] = s;
+        WatertightRay { o, kz, kx, ky, op, sx, sy, sz, adx, ady }
     }
 
     /// Watertight test against one triangle, with `K == self.kz`.

@@ -64,22 +64,20 @@ fn lanes_of(mut m: u32) -> impl Iterator<Item = usize> {
 
 /// The set-up of eight rays for the BVH traversal (`PreparedRay::new` of
 /// each), made in lanes by [`Prepared8::new`]: the dominant axis, the
-/// permutation, the reciprocals and the slab test's clamp, with the scalar
-/// code's IEEE operations, so the same values bit for bit. One array per
-/// coordinate; [`Prepared8::ray`] assembles lane `i`'s.
+/// permutation, the shear, the reciprocals and the slab test's clamp, with
+/// the scalar code's IEEE operations, so the same values bit for bit. One
+/// array per field; [`Prepared8::ray`] copies out lane `i`'s.
 struct Prepared8 {
-    /// `WatertightRay`'s dominant axis per lane.
-    kz: [u32; W],
+    /// `WatertightRay`'s axes `kx`, `ky`, `kz` per lane.
+    k: [[u32; W]; 3],
     /// The origin in the permuted frame.
     op: [[f32; W]; 3],
-    /// The direction's permuted `x` and `y`.
-    dp: [[f32; W]; 2],
-    /// `1 / ` the direction's permuted `z`.
-    sz: [f32; W],
+    /// `WatertightRay`'s `sx`, `sy`, `sz`, `adx`, `ady`.
+    s: [[f32; W]; 5],
     /// `RayBoxes`' clamped reciprocal direction.
     inv: [[f32; W]; 3],
-    /// Bit `i` of entry `a`: lane `i`'s direction is negative along axis `a`.
-    neg: [u32; 3],
+    /// `RayBoxes`' negative-axis bits.
+    neg: [u32; W],
 }
 
 impl Prepared8 {
@@ -96,7 +94,10 @@ impl Prepared8 {
         let (ax, ay, az) = (dx.abs(), dy.abs(), dz.abs());
         let xy = ax.gt(ay);
         let (is0, is1) = (xy & ax.gt(az), !xy & ay.gt(az));
-        let kz = is0.select_u(t.splat_u(0), is1.select_u(t.splat_u(1), t.splat_u(2)));
+        let (u0, u1, u2) = (t.splat_u(0), t.splat_u(1), t.splat_u(2));
+        let kx = is0.select_u(u1, is1.select_u(u2, u0));
+        let ky = is0.select_u(u2, is1.select_u(u0, u1));
+        let kz = is0.select_u(u0, is1.select_u(u1, u2));
         let dpx = is0.select(dy, is1.select(dz, dx));
         let dpy = is0.select(dz, is1.select(dx, dy));
         let dpz = is0.select(dx, is1.select(dy, dz));
@@ -104,6 +105,7 @@ impl Prepared8 {
         let opy = is0.select(oz, is1.select(ox, oy));
         let opz = is0.select(ox, is1.select(oy, oz));
         let one = t.splat(1.0);
+        let sz = one / dpz;
         // `RayBoxes::new`: reciprocals, non-finite ones clamped to
         // `±f32::MAX` with the direction's sign (`copysign`).
         let (max, sign) = (t.splat_u(f32::MAX.to_bits()), t.splat_u(0x8000_0000));
@@ -112,28 +114,35 @@ impl Prepared8 {
         let iy = iy.is_finite().select(iy, F8::from_bits(max.or(dy.to_bits().and(sign))));
         let iz = iz.is_finite().select(iz, F8::from_bits(max.or(dz.to_bits().and(sign))));
         let zero = t.splat(0.0);
+        let bit = |m: crate::math::lanes::M8, b: u32| m.select_u(t.splat_u(b), u0);
+        let neg = bit(dx.lt(zero), 1).or(bit(dy.lt(zero), 2)).or(bit(dz.lt(zero), 4));
         Prepared8 {
-            kz: kz.to_array(),
+            k: [kx.to_array(), ky.to_array(), kz.to_array()],
             op: [opx.to_array(), opy.to_array(), opz.to_array()],
-            dp: [dpx.to_array(), dpy.to_array()],
-            sz: (one / dpz).to_array(),
+            s: [
+                (-dpx * sz).to_array(),
+                (-dpy * sz).to_array(),
+                sz.to_array(),
+                dpx.abs().to_array(),
+                dpy.abs().to_array(),
+            ],
             inv: [ix.to_array(), iy.to_array(), iz.to_array()],
-            neg: [dx.lt(zero).bits(), dy.lt(zero).bits(), dz.lt(zero).bits()],
+            neg: neg.to_array(),
         }
     }
 
     /// Lane `i`'s set-up, for the ray with origin `o`.
     #[inline(always)]
     fn ray(&self, i: usize, o: Vec3) -> PreparedRay {
+        let k = [self.k[0][i] as usize, self.k[1][i] as usize, self.k[2][i] as usize];
         let op = [self.op[0][i], self.op[1][i], self.op[2][i]];
-        let dp = [self.dp[0][i], self.dp[1][i]];
-        let neg = (self.neg[0] >> i & 1) | (self.neg[1] >> i & 1) << 1 | (self.neg[2] >> i & 1) << 2;
+        let s = [self.s[0][i], self.s[1][i], self.s[2][i], self.s[3][i], self.s[4][i]];
         PreparedRay {
-            wr: WatertightRay::from_permuted(o, self.kz[i] as usize, op, dp, self.sz[i]),
+            wr: WatertightRay::from_parts(o, k, op, s),
             rb: RayBoxes {
                 o: o.extend(0.0),
                 inv_d: Vec4::new(self.inv[0][i], self.inv[1][i], self.inv[2][i], 0.0),
-                neg,
+                neg: self.neg[i],
             },
         }
     }
