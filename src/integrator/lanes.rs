@@ -68,6 +68,8 @@ fn lanes_of(mut m: u32) -> impl Iterator<Item = usize> {
 /// the scalar code's IEEE operations, so the same values bit for bit. One
 /// array per field; [`Prepared8::ray`] copies out lane `i`'s.
 struct Prepared8 {
+    /// The rays' origins (both set-ups keep the origin itself too).
+    o: [[f32; W]; 3],
     /// `WatertightRay`'s axes `kx`, `ky`, `kz` per lane.
     k: [[u32; W]; 3],
     /// The origin in the permuted frame.
@@ -114,9 +116,10 @@ impl Prepared8 {
         let iy = iy.is_finite().select(iy, F8::from_bits(max.or(dy.to_bits().and(sign))));
         let iz = iz.is_finite().select(iz, F8::from_bits(max.or(dz.to_bits().and(sign))));
         let zero = t.splat(0.0);
-        let bit = |m: crate::math::lanes::M8, b: u32| m.select_u(t.splat_u(b), u0);
-        let neg = bit(dx.lt(zero), 1).or(bit(dy.lt(zero), 2)).or(bit(dz.lt(zero), 4));
+        let neg =
+            dx.lt(zero).select_u(u1, u0).or(dy.lt(zero).select_u(u2, u0)).or(dz.lt(zero).select_u(t.splat_u(4), u0));
         Prepared8 {
+            o: *o,
             k: [kx.to_array(), ky.to_array(), kz.to_array()],
             op: [opx.to_array(), opy.to_array(), opz.to_array()],
             s: [
@@ -131,9 +134,10 @@ impl Prepared8 {
         }
     }
 
-    /// Lane `i`'s set-up, for the ray with origin `o`.
+    /// Lane `i`'s set-up.
     #[inline(always)]
-    fn ray(&self, i: usize, o: Vec3) -> PreparedRay {
+    fn ray(&self, i: usize) -> PreparedRay {
+        let o = lane3(&self.o, i);
         let k = [self.k[0][i] as usize, self.k[1][i] as usize, self.k[2][i] as usize];
         let op = [self.op[0][i], self.op[1][i], self.op[2][i]];
         let s = [self.s[0][i], self.s[1][i], self.s[2][i], self.s[3][i], self.s[4][i]];
@@ -336,7 +340,7 @@ impl PathIntegrator {
         let prepared = Prepared8::new(t, &st.o, &st.d);
         for i in lanes_of(act) {
             rays.closest += 1;
-            let ray = prepared.ray(i, lane3(&st.o, i));
+            let ray = prepared.ray(i);
             let Some(h) = bvh.intersect_prepared(&ray, f32::INFINITY) else { continue };
             hit |= 1 << i;
             let (shape, tri) = map.get(h.prim);
@@ -542,7 +546,7 @@ impl PathIntegrator {
                     rays.shadow += 1;
                     // `World::shadow_blocked` of a world without interfaces
                     // (`World::supports_lanes`).
-                    if !bvh.occluded_prepared(&prepared.ray(i, lane3(&so, i)), t_max[i]) {
+                    if !bvh.occluded_prepared(&prepared.ray(i), t_max[i]) {
                         unblocked |= 1 << i;
                     }
                 }
@@ -617,7 +621,7 @@ mod tests {
             let lanes = Prepared8::new(t, &o, &d);
             for i in 0..W {
                 let ray = Ray::new(lane3(&o, i), lane3(&d, i));
-                let (a, b) = (lanes.ray(i, ray.o), PreparedRay::new(&ray));
+                let (a, b) = (lanes.ray(i), PreparedRay::new(&ray));
                 // Debug shows every field, -0.0 and NaN included.
                 assert_eq!(format!("{a:?}"), format!("{b:?}"), "round {round}, lane {i}, ray {ray:?}");
             }
