@@ -54,6 +54,8 @@ mod build;
 mod embree;
 mod pages;
 mod pair;
+#[cfg(target_arch = "x86_64")]
+mod prepared;
 #[cfg(test)]
 mod tests;
 mod traverse;
@@ -71,6 +73,8 @@ pub use tree::{BoxTree, BoxTreeNode};
 use crate::geometry::{Aabb, Ray};
 use crate::math::{Vec3, Vec4};
 use pages::PageVec;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use prepared::Prepared8;
 use traverse::SLAB_SCALE;
 pub(crate) use traverse::{PreparedRay, RayBoxes};
 #[cfg(test)]

@@ -72,6 +72,40 @@ impl Avx2 {
             M8(_mm256_castsi256_ps(_mm256_cmpeq_epi32(b, lane_bits)))
         }
     }
+    /// The transpose of eight rows of eight floats: `out[k][i] = rows[i][k]`
+    /// (eight rows of one value per lane to eight lanes of one value per
+    /// row, in 24 shuffles instead of 64 scalar moves).
+    #[inline(always)]
+    pub fn transpose(self, rows: &[[f32; W]; W]) -> [[f32; W]; W] {
+        // SAFETY: as in `load`; every array holds eight floats.
+        unsafe {
+            let r: [__m256; W] = std::array::from_fn(|i| _mm256_loadu_ps(rows[i].as_ptr()));
+            // Pairs of rows interleaved, then pairs of pairs, then halves.
+            let (t0, t1) = (_mm256_unpacklo_ps(r[0], r[1]), _mm256_unpackhi_ps(r[0], r[1]));
+            let (t2, t3) = (_mm256_unpacklo_ps(r[2], r[3]), _mm256_unpackhi_ps(r[2], r[3]));
+            let (t4, t5) = (_mm256_unpacklo_ps(r[4], r[5]), _mm256_unpackhi_ps(r[4], r[5]));
+            let (t6, t7) = (_mm256_unpacklo_ps(r[6], r[7]), _mm256_unpackhi_ps(r[6], r[7]));
+            let (s0, s1) = (_mm256_shuffle_ps::<0x44>(t0, t2), _mm256_shuffle_ps::<0xEE>(t0, t2));
+            let (s2, s3) = (_mm256_shuffle_ps::<0x44>(t1, t3), _mm256_shuffle_ps::<0xEE>(t1, t3));
+            let (s4, s5) = (_mm256_shuffle_ps::<0x44>(t4, t6), _mm256_shuffle_ps::<0xEE>(t4, t6));
+            let (s6, s7) = (_mm256_shuffle_ps::<0x44>(t5, t7), _mm256_shuffle_ps::<0xEE>(t5, t7));
+            let c = [
+                _mm256_permute2f128_ps::<0x20>(s0, s4),
+                _mm256_permute2f128_ps::<0x20>(s1, s5),
+                _mm256_permute2f128_ps::<0x20>(s2, s6),
+                _mm256_permute2f128_ps::<0x20>(s3, s7),
+                _mm256_permute2f128_ps::<0x31>(s0, s4),
+                _mm256_permute2f128_ps::<0x31>(s1, s5),
+                _mm256_permute2f128_ps::<0x31>(s2, s6),
+                _mm256_permute2f128_ps::<0x31>(s3, s7),
+            ];
+            let mut out = [[0.0f32; W]; W];
+            for (o, v) in out.iter_mut().zip(c) {
+                _mm256_storeu_ps(o.as_mut_ptr(), v);
+            }
+            out
+        }
+    }
     /// Eight vectors from three coordinate arrays.
     #[inline(always)]
     pub fn load_v(self, v: &[[f32; W]; 3]) -> V8 {
@@ -495,6 +529,18 @@ mod tests {
         assert_eq!(s.is_infinite().bits(), 0b0001_1000);
         let z = t.splat(0.0);
         assert_eq!(V8 { x: z, y: z, z }.normalize_or_zero().lanes(), [[0.0; W]; 3]);
+    }
+
+    #[test]
+    fn transpose_swaps_rows_and_lanes() {
+        let Some(t) = Avx2::detect() else { return };
+        let rows: [[f32; W]; W] = std::array::from_fn(|i| std::array::from_fn(|k| (10 * i + k) as f32));
+        let out = t.transpose(&rows);
+        for (i, row) in rows.iter().enumerate() {
+            for (k, &x) in row.iter().enumerate() {
+                assert_eq!(out[k][i], x, "row {i} lane {k}");
+            }
+        }
     }
 
     #[test]

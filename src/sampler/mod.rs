@@ -30,21 +30,35 @@ const TABLE_SETS: u32 = 32;
 /// are XOR-linear in the index bits, so a point is the XOR of four entries:
 /// four loads instead of a data-dependent loop over the index bits, whose
 /// branch the processor cannot predict (32 KiB, built once).
+///
+/// `pairs[set][k][n]` holds the entries of sets `set` and `set + 1` side by
+/// side, so [`SampleStream::set_8d`] gets both sets' points with four
+/// 32-byte loads instead of eight 16-byte ones (another 62 KiB, of which a
+/// path tracer touches the few sets of its first bounces).
 struct SobolTable {
-    t: Vec<[[sobol_burley::parts::Int4; 16]; 4]>,
+    t: Box<[[[sobol_burley::parts::Int4; 16]; 4]; TABLE_SETS as usize]>,
+    pairs: Box<[[[[u32; 8]; 16]; 4]; TABLE_SETS as usize - 1]>,
 }
 
 impl SobolTable {
     fn get() -> &'static SobolTable {
         static TABLE: std::sync::OnceLock<SobolTable> = std::sync::OnceLock::new();
-        TABLE.get_or_init(|| SobolTable {
-            t: (0..TABLE_SETS)
-                .map(|set| {
-                    std::array::from_fn(|k| {
-                        std::array::from_fn(|n| sobol_burley::parts::sobol_int4_rev((n as u32) << (16 + 4 * k), set))
+        TABLE.get_or_init(|| {
+            let point =
+                |set: u32, k: usize, n: usize| sobol_burley::parts::sobol_int4_rev((n as u32) << (16 + 4 * k), set);
+            let t = Box::new(std::array::from_fn(|set| {
+                std::array::from_fn(|k| std::array::from_fn(|n| point(set as u32, k, n)))
+            }));
+            let pairs = Box::new(std::array::from_fn(|set| {
+                std::array::from_fn(|k| {
+                    std::array::from_fn(|n| {
+                        let (a, b): ([u32; 4], [u32; 4]) =
+                            (point(set as u32, k, n).into(), point(set as u32 + 1, k, n).into());
+                        [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]]
                     })
                 })
-                .collect(),
+            }));
+            SobolTable { t, pairs }
         })
     }
 
@@ -54,6 +68,17 @@ impl SobolTable {
         let t = &self.t[set as usize];
         let nib = |k: usize| t[k][((rev_index >> (16 + 4 * k)) & 15) as usize];
         (nib(0) ^ nib(1)) ^ (nib(2) ^ nib(3))
+    }
+
+    /// [`SobolTable::point`] of sets `set` and `set + 1` (`set + 1 <
+    /// TABLE_SETS`), side by side: lane by lane the same XORs of the same
+    /// entries.
+    #[inline(always)]
+    fn point_pair(&self, rev_index: u32, set: u32) -> [u32; 8] {
+        let t = &self.pairs[set as usize];
+        let nib = |k: usize| t[k][((rev_index >> (16 + 4 * k)) & 15) as usize];
+        let (a, b, c, d) = (nib(0), nib(1), nib(2), nib(3));
+        std::array::from_fn(|j| (a[j] ^ b[j]) ^ (c[j] ^ d[j]))
     }
 }
 
@@ -87,6 +112,8 @@ pub struct PixelStreams {
     kind: SamplerKind,
     key: u64,
     sobol_seed: u32,
+    /// The Owen-scramble key of the sample-index shuffle (see [`sobol_shuffle`]).
+    shuffle_key: u32,
 }
 
 impl PixelStreams {
@@ -94,7 +121,8 @@ impl PixelStreams {
     #[inline(always)]
     pub fn new(kind: SamplerKind, seed: u64, pixel: u64) -> PixelStreams {
         let key = mix64(seed ^ mix64(pixel.wrapping_add(0x9e37_79b9_7f4a_7c15)));
-        PixelStreams { kind, key, sobol_seed: sobol_seed(key, 0) }
+        let sobol_seed = sobol_seed(key, 0);
+        PixelStreams { kind, key, sobol_seed, shuffle_key: shuffle_key(sobol_seed) }
     }
 
     /// The stream of sample `sample_index`.
@@ -102,7 +130,7 @@ impl PixelStreams {
     pub fn sample(&self, sample_index: u32) -> SampleStream {
         let kind = if sample_index >= SOBOL_MAX_SAMPLES { SamplerKind::Independent } else { self.kind };
         let (sobol_seed, shuffled_rev_index) = match kind {
-            SamplerKind::Sobol => (self.sobol_seed, sobol_shuffle(sample_index, self.sobol_seed)),
+            SamplerKind::Sobol => (self.sobol_seed, sobol_shuffle(sample_index, self.shuffle_key)),
             SamplerKind::Independent => (0, 0),
         };
         SampleStream {
@@ -199,9 +227,8 @@ impl SampleStream {
         debug_assert_eq!(d % 4, 0);
         let set = d / 4;
         if self.kind == SamplerKind::Sobol && set + 1 < TABLE_SETS && self.buf_set != set {
-            let t = SobolTable::get();
-            let (a, b) = (t.point(self.shuffled_rev_index, set), t.point(self.shuffled_rev_index, set + 1));
-            let v = scramble_8d(a, b, set, self.sobol_seed);
+            let sobol = SobolTable::get().point_pair(self.shuffled_rev_index, set);
+            let v = scramble_8d(sobol, set, self.sobol_seed);
             self.buf = [v[4], v[5], v[6], v[7]];
             self.buf_set = set + 1;
             self.dimension = d + 8;
@@ -227,15 +254,22 @@ fn sobol_seed(key: u64, block: u32) -> u32 {
     (mix64(key ^ block as u64) >> 32) as u32
 }
 
-/// The sample-index shuffle of `sobol_burley::sample_4d` (bit-reversed).
+/// The scramble key of the sample-index shuffle of scramble seed `seed`
+/// (the part of [`sobol_shuffle`] that depends only on the pixel).
 #[inline]
-fn sobol_shuffle(sample_index: u32, seed: u32) -> u32 {
-    use sobol_burley::parts::{hash, owen_scramble_rev};
-    owen_scramble_rev(sample_index.reverse_bits(), hash(seed ^ 0x79c68e4a))
+fn shuffle_key(seed: u32) -> u32 {
+    sobol_burley::parts::hash(seed ^ 0x79c68e4a)
+}
+
+/// The sample-index shuffle of `sobol_burley::sample_4d` (bit-reversed),
+/// with the key [`shuffle_key`] of its seed.
+#[inline]
+fn sobol_shuffle(sample_index: u32, key: u32) -> u32 {
+    sobol_burley::parts::owen_scramble_rev(sample_index.reverse_bits(), key)
 }
 
 /// `sobol_burley::sample_4d(sample_index, set, seed)` from the precomputed
-/// [`sobol_shuffle`]`(sample_index, seed)`: the same operations, so the same
+/// [`sobol_shuffle`]`(sample_index, shuffle_key(seed))`: the same operations, so the same
 /// values (a test checks).
 #[inline]
 fn sobol_4d(shuffled_rev_index: u32, set: u32, seed: u32) -> [f32; 4] {
@@ -262,14 +296,12 @@ fn scramble_4d(sobol: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 4
     std::array::from_fn(|k| u32_to_f32_norm(owen_scramble_rev(sobol[k], hash(lanes[k])).reverse_bits()))
 }
 
-/// [`scramble_4d`] of sets `set` (point `a`) and `set + 1` (point `b`) in
-/// one pass of eight lanes: the same operations lane by lane, so the same
+/// [`scramble_4d`] of sets `set` (lanes 0–3 of `sobol`) and `set + 1`
+/// (lanes 4–7) in one pass of eight lanes: the same operations lane by lane, so the same
 /// values.
 #[inline(always)]
-fn scramble_8d(a: sobol_burley::parts::Int4, b: sobol_burley::parts::Int4, set: u32, seed: u32) -> [f32; 8] {
+fn scramble_8d(sobol: [u32; 8], set: u32, seed: u32) -> [f32; 8] {
     use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};
-    let (a, b): ([u32; 4], [u32; 4]) = (a.into(), b.into());
-    let sobol = [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]];
     let m = seed.wrapping_mul(0x9c8f2d3b);
     let (s, t) = (m ^ set, m ^ (set + 1));
     let [k0, k1, k2, k3] = LANE_KEYS;
@@ -338,7 +370,7 @@ mod tests {
     fn sobol_4d_matches_sobol_burley() {
         for seed in [0u32, 1, 0x1234_5678, u32::MAX] {
             for index in (0..SOBOL_MAX_SAMPLES).step_by(97).chain([0, 1, 2, 63, SOBOL_MAX_SAMPLES - 1]) {
-                let sh = sobol_shuffle(index, seed);
+                let sh = sobol_shuffle(index, shuffle_key(seed));
                 for set in [0, 1, 2, 7, SOBOL_SETS / 2, SOBOL_SETS - 1] {
                     let a = sobol_4d(sh, set, seed);
                     let b = sobol_burley::sample_4d(index, set, seed);
@@ -357,6 +389,11 @@ mod tests {
                 let a: [u32; 4] = table.point(rev, set).into();
                 let b: [u32; 4] = sobol_burley::parts::sobol_int4_rev(rev, set).into();
                 assert_eq!(a, b, "index {index} set {set}");
+                if set + 1 < TABLE_SETS {
+                    let c: [u32; 4] = sobol_burley::parts::sobol_int4_rev(rev, set + 1).into();
+                    let pair = table.point_pair(rev, set);
+                    assert_eq!((&pair[..4], &pair[4..]), (&b[..], &c[..]), "pair, index {index} set {set}");
+                }
             }
         }
     }
