@@ -135,6 +135,29 @@ fn lane_kernel_keeps_the_sample_order_beyond_its_ring() {
 }
 
 #[test]
+fn lane_kernel_is_bit_identical_on_a_large_mesh() {
+    // A bumpy floor of 2 × 200² triangles: a tree of more than 4 MiB, whose
+    // traversal prefetches (`Bvh::intersect_lane`'s out-of-line copy).
+    let n = 200;
+    let (mut p, mut idx) = (String::new(), String::new());
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (-1.0 + 2.0 * i as f32 / n as f32, -1.0 + 2.0 * j as f32 / n as f32);
+            p += &format!("{x} {} {z} ", 0.05 * ((7.0 * x).sin() * (5.0 * z).cos()) + 0.05);
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            idx += &format!("{a} {} {} {a} {} {} ", a + 1, a + n + 2, a + n + 2, a + n + 1);
+        }
+    }
+    let floor = format!("Shape \"trianglemesh\" \"integer indices\" [{idx}] \"point3 P\" [{p}]\n");
+    let scene = room_lit("sobol", 5, 3, &format!("{LAMP}{floor}"), "");
+    lanes_match_paths(&scene, "room with an 80 000-triangle floor");
+}
+
+#[test]
 fn lane_kernel_is_bit_identical_on_the_cornell_boxes() {
     let mut builtin = eclat::scene::builtin("cornell-box").expect("built-in").expect("loads");
     (builtin.film.xresolution, builtin.film.yresolution, builtin.sampler.spp) = (40, 40, 8);

@@ -109,11 +109,17 @@ impl Bvh {
     #[inline(always)]
     #[allow(unsafe_code)]
     pub(crate) fn intersect_lane(&self, rays: &Prepared8, i: usize, t_max: f32) -> Option<Hit> {
-        if self.kernel == Kernel::V3 && !self.prefetch && self.len != 0 {
+        if self.kernel == Kernel::V3 && self.len != 0 {
             // SAFETY: the v3 kernels are chosen only when
             // `render::v3_enabled()` holds, which checked that the processor
             // has every feature the v3 copies are compiled with.
-            return unsafe { self.intersect_v3_lane(rays, i, t_max) };
+            return unsafe {
+                if self.prefetch {
+                    self.intersect_v3_prefetch_lane(rays, i, t_max)
+                } else {
+                    self.intersect_v3_lane(rays, i, t_max)
+                }
+            };
         }
         self.intersect_prepared(&rays.ray(i), t_max)
     }
@@ -133,6 +139,14 @@ impl Bvh {
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
     fn intersect_v3_lane(&self, rays: &Prepared8, i: usize, t_max: f32) -> Option<Hit> {
         self.intersect_isa::<true, false, false>(&rays.ray(i), t_max)
+    }
+
+    /// `Bvh::intersect_v3_prefetch` (large trees) of lane `i` of `rays`,
+    /// out of line: small trees' lane kernels inline only the other copy.
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    #[inline(never)]
+    fn intersect_v3_prefetch_lane(&self, rays: &Prepared8, i: usize, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, false, true>(&rays.ray(i), t_max)
     }
 
     /// `Bvh::occluded_v3` of lane `i` of `rays`.
