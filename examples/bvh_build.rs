@@ -13,7 +13,9 @@
 //! The argument is the number of builds (0 builds nothing: subtract that
 //! run's instructions to get the build's own). `--checksum` traces 20 000
 //! rays into the last tree and prints a hash of every closest hit, which
-//! stays the same when a change leaves the tree unchanged. `--shuffle` builds
+//! stays the same when a change leaves the tree unchanged, and a hash of the
+//! traversal tree's arrays (`Bvh::structure_hash`), which stays the same only
+//! when they are unchanged bit for bit. `--shuffle` builds
 //! over the triangles in a random order instead of the mesh's. `--scene FILE`
 //! builds over a pbrt scene's mesh shapes instead, joined into one indexed
 //! mesh (opaque shapes first, as the renderer does), and prints the SAH cost
@@ -69,11 +71,12 @@ fn main() {
         let (positions, indices) = scene_mesh(path);
         let bvh = Bvh::build_indexed(&positions, &indices, LeafLayout::Vertices);
         println!(
-            "{path}: {} triangles, {} nodes, SAH {:.4}, {} bytes",
+            "{path}: {} triangles, {} nodes, SAH {:.4}, {} bytes, structure hash {:016x}",
             indices.len(),
             bvh.node_count(),
             bvh.sah_cost(),
-            bvh.memory_bytes()
+            bvh.memory_bytes(),
+            bvh.structure_hash()
         );
         return;
     }
@@ -118,6 +121,6 @@ fn main() {
         println!("best {:.1} ms ({:.2} M triangles/s)", best * 1e3, tris.len() as f64 / best / 1e6);
     }
     if let (true, Some(bvh)) = (args.iter().any(|a| a == "--checksum"), &last) {
-        println!("closest-hit checksum {:016x}", checksum(bvh));
+        println!("closest-hit checksum {:016x}, structure hash {:016x}", checksum(bvh), bvh.structure_hash());
     }
 }

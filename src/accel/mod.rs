@@ -678,6 +678,32 @@ impl Bvh {
         self.sah
     }
 
+    /// A hash of the traversal tree's layout: every wide node, leaf block
+    /// (vertices and triangle indices) and the root leaf, bit for bit. Two
+    /// builds give the same value only when they produced the same arrays;
+    /// for checking that a builder change leaves the output unchanged.
+    #[doc(hidden)]
+    pub fn structure_hash(&self) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut word = |x: u32| h = (h ^ x as u64).wrapping_mul(0x100_0000_01b3);
+        for w in self.wide.iter() {
+            w.hash_words(&mut word);
+        }
+        for b in self.leaves.blocks.iter() {
+            b.v.iter().flatten().flat_map(|c| c.to_array()).for_each(|x| word(x.to_bits()));
+            b.prim.iter().for_each(|&p| word(p));
+        }
+        for b in self.leaves.iblocks.iter() {
+            b.vi.iter().flatten().chain(&b.prim).for_each(|&i| word(i));
+        }
+        self.leaves.positions.iter().for_each(|x| word(x.to_bits()));
+        if let Some(r) = self.root_leaf {
+            word(r.block);
+            word(r.mask);
+        }
+        h
+    }
+
     /// Bytes held by the BVH: nodes and leaf blocks (which hold the
     /// triangles' indices too), and in the [`LeafLayout::Indexed`] layout
     /// its copy of the positions.

@@ -66,6 +66,17 @@ impl Default for WideNode {
 }
 
 impl WideNode {
+    /// Feeds every field, bit for bit, to `word` (see
+    /// [`super::Bvh::structure_hash`]).
+    pub(crate) fn hash_words(&self, word: &mut impl FnMut(u32)) {
+        for lanes in self.lo.iter().chain(&self.hi) {
+            lanes.iter().flat_map(|h| h.to_array()).for_each(|x| word(x.to_bits()));
+        }
+        self.index.iter().for_each(|&i| word(i));
+        self.count.iter().for_each(|&c| word(c as u32));
+        word(self.valid);
+    }
+
     /// Slab test of the children: a bit mask of the children the ray may
     /// enter within `(0, t_max)`, and their entry distances. Conservative in
     /// the same way as [`super::pair::PairNode::hits`].
