@@ -267,15 +267,16 @@ struct Leaves {
     positions: PageVec<f32>,
 }
 
-/// Collapses the binary `nodes` into the traversal tree and packs its leaves
+/// Collapses the binary `tree` (by its plans) into the traversal tree and packs its leaves
 /// (slots mapped to the caller's triangles by `prims`) into blocks written by
 /// `set`.
 fn pack<B: tri4::Block>(
-    nodes: &[Node],
+    tree: &build::Tree,
     prims: &[u32],
     set: impl Fn(&mut B, usize, u32),
 ) -> (PageVec<wide::WideNode>, Option<LeafRef>, PageVec<B>) {
-    let (mut wide, root) = wide::collapse(nodes);
+    let nodes = &tree.nodes;
+    let (mut wide, root) = wide::collapse(nodes, &tree.plans);
     // Leaf children point at their triangle block and lanes instead of the
     // first slot. A leaf opens at most one block, and a binary tree of n
     // nodes has (n + 1) / 2 leaves.
@@ -308,10 +309,10 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let triangle = |i: usize| Some(triangles[i]);
-        let (nodes, prims, bounds) = build::build(triangles.len(), triangle);
-        let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::vertex_lanes(triangle));
+        let (tree, prims, bounds) = build::build(triangles.len(), triangle);
+        let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
-        Bvh::assemble(&nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
+        Bvh::assemble(&tree.nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
 
     /// Binned-SAH build over the indexed mesh `positions` / `indices`, with
@@ -333,19 +334,19 @@ impl Bvh {
             let t = indices[i];
             t.iter().all(|&k| (k as usize) < np).then(|| t.map(|k| positions[k as usize]))
         };
-        let (nodes, prims, bounds) = build::build(indices.len(), triangle);
+        let (tree, prims, bounds) = build::build(indices.len(), triangle);
         let packed = match layout {
             LeafLayout::Vertices => {
-                let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::vertex_lanes(triangle));
+                let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
             LeafLayout::Indexed => {
-                let (wide, root_leaf, mut iblocks) = pack(&nodes, &prims, tri4::index_lanes(indices));
+                let (wide, root_leaf, mut iblocks) = pack(&tree, &prims, tri4::index_lanes(indices));
                 let positions = tri4::renumber_vertices(&mut iblocks, positions);
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }
         };
-        Bvh::assemble(&nodes, prims, bounds, packed, triangle)
+        Bvh::assemble(&tree.nodes, prims, bounds, packed, triangle)
     }
 
     /// The BVH from its built parts; `triangle` gives the vertices of an

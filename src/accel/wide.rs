@@ -11,8 +11,9 @@
 //!
 //! The collapse chooses each node's children by a dynamic programme over the
 //! binary tree that minimises the total surface area of the wide nodes
-//! ([`plan`]); small coherent subtrees (at most four triangles) become
-//! single leaves.
+//! ([`Plan::interior`], which the builder runs as it finishes each node, in
+//! parallel and while the node is in cache); small coherent subtrees (at
+//! most four triangles) become single leaves.
 
 use super::pages::PageVec;
 use super::{Node, RayBoxes};
@@ -151,7 +152,7 @@ fn area(n: &Node) -> f32 {
 /// surface area of the wide nodes) of covering its subtree with at most
 /// `j + 1` children of a wide node, and how.
 #[derive(Clone, Copy)]
-struct Plan {
+pub(crate) struct Plan {
     /// `cost[j]`: with at most `j + 1` children.
     cost: [f32; WIDTH],
     /// `take[j]`: `(0, 0)` when the node itself is the one child (a leaf, or
@@ -161,28 +162,58 @@ struct Plan {
     /// How a wide node made from this one shares its `WIDTH` children
     /// between its two binary children.
     open: (u8, u8),
+    /// The node's triangle count when it is a leaf of the wide tree (a
+    /// binary leaf, or a small coherent subtree, see [`MERGE_LEAF`]), else 0.
+    leaf: u8,
 }
 
-/// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with the
-/// leaves fixed): for every binary node, bottom-up, the least surface-area
-/// cost of covering its subtree with 1 to `WIDTH` children, where a child is
-/// a leaf (`is_leaf`) or a wide node whose children are chosen the same way.
-/// With the leaves fixed their cost is the same in every collapse, so the
-/// cost is the total area of the wide nodes: the expected number of node
-/// steps of a random ray. Unlike opening the largest child until a node is
-/// full, this avoids the many two-child wide nodes a greedy top-down collapse
-/// leaves near the leaves (on the 1M-triangle sphere 104 156 wide nodes, 46 574
-/// of them with two children, against 66 935 here: 70.3 -> 61.2 bytes per
-/// triangle, 1.5 % fewer closest-hit instructions per ray).
-fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> PageVec<Plan> {
-    let none = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0) };
-    // 52 bytes per binary node: in huge pages when many (see `pages`).
-    let mut plans = PageVec::from_elem(none, nodes.len());
-    for i in (0..nodes.len()).rev() {
-        if is_leaf(i) {
-            continue;
+/// What the plan of a binary node's parent needs to know of its subtree.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Below {
+    /// Triangles below the node.
+    tris: u32,
+    /// Total area of the binary leaves below it.
+    leaf_area: f32,
+}
+
+impl Below {
+    /// Stands for the subtree of a tree built without plans.
+    pub(crate) const NONE: Below = Below { tris: 0, leaf_area: 0.0 };
+}
+
+impl Plan {
+    /// A placeholder, overwritten once the node's subtree is built.
+    pub(crate) const NONE: Plan = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0), leaf: 0 };
+
+    /// The plan of binary leaf `n` (of `1..=MAX_LEAF` triangles).
+    #[inline]
+    pub(crate) fn leaf(n: &Node) -> (Plan, Below) {
+        let tris = n.count() as u32;
+        (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area: area(n) })
+    }
+
+    /// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with
+    /// the leaves fixed): the plan of interior binary node `n` from those of
+    /// its children `l` and `r` (made first: the builder calls this in post
+    /// order). The cost of a subtree is the least surface-area cost of
+    /// covering it with 1 to `WIDTH` children, where a child is a leaf or a
+    /// wide node whose children are chosen the same way. With the leaves
+    /// fixed their cost is the same in every collapse, so the cost is the
+    /// total area of the wide nodes: the expected number of node steps of a
+    /// random ray. Unlike opening the largest child until a node is full,
+    /// this avoids the many two-child wide nodes a greedy top-down collapse
+    /// leaves near the leaves (on the 1M-triangle sphere 104 156 wide nodes,
+    /// 46 574 of them with two children, against 66 935 here: 70.3 -> 61.2
+    /// bytes per triangle, 1.5 % fewer closest-hit instructions per ray).
+    ///
+    /// A small, coherent subtree is one leaf (see [`MERGE_LEAF`]); its
+    /// triangles are contiguous slots starting at its leftmost leaf.
+    #[inline]
+    pub(crate) fn interior(n: &Node, (l, lb): (&Plan, Below), (r, rb): (&Plan, Below)) -> (Plan, Below) {
+        let below = Below { tris: lb.tris + rb.tris, leaf_area: lb.leaf_area + rb.leaf_area };
+        if below.tris as usize <= MERGE_LEAF && below.leaf_area >= MERGE_AREA_RATIO * area(n) {
+            return (Plan { leaf: below.tris as u8, ..Plan::NONE }, below);
         }
-        let (l, r) = (&plans[i + 1], &plans[nodes[i].offset() as usize]);
         // split[j]: least cost of giving `j + 1` children to the two sides.
         // (For each `j`, ascending left shares: the first least one wins.)
         let mut split = [(f32::INFINITY, (0u8, 0u8)); WIDTH];
@@ -195,8 +226,8 @@ fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> PageVec<Plan> {
                 }
             }
         }
-        let mut p = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: split[WIDTH - 1].1 };
-        p.cost[0] = area(&nodes[i]) + split[WIDTH - 1].0;
+        let mut p = Plan { open: split[WIDTH - 1].1, ..Plan::NONE };
+        p.cost[0] = area(n) + split[WIDTH - 1].0;
         // With one more child allowed: the split if it is cheaper, else as before.
         let (mut cost, mut take) = (p.cost[0], (0, 0));
         for (j, &(c, t)) in split.iter().enumerate().skip(1) {
@@ -205,9 +236,8 @@ fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> PageVec<Plan> {
             }
             (p.cost[j], p.take[j]) = (cost, take);
         }
-        plans[i] = p;
+        (p, below)
     }
-    plans
 }
 
 /// Appends to `kids` the (at most `k`) children that cover binary node `n`
@@ -225,47 +255,29 @@ fn collect(nodes: &[Node], plans: &[Plan], n: usize, k: u8, kids: &mut [usize; W
     }
 }
 
-/// Collapses the depth-first binary layout into wide nodes. Leaf children
+/// Collapses the depth-first binary layout into wide nodes by the nodes'
+/// `plans` (in the same order, see [`Plan::interior`]). Leaf children
 /// get `index` = the binary leaf's offset (first triangle) and their count;
 /// returns the nodes and, when the whole tree is a single leaf, that leaf as
 /// `(offset, count)`. The nodes are in huge pages when many
 /// ([`super::pages`]).
-pub(crate) fn collapse(nodes: &[Node]) -> (PageVec<WideNode>, Option<(u32, u32)>) {
+pub(crate) fn collapse(nodes: &[Node], plans: &[Plan]) -> (PageVec<WideNode>, Option<(u32, u32)>) {
     if nodes.is_empty() {
         return (PageVec::with_capacity(0), None);
     }
-    // Triangles below each node (children come after their parent).
-    let mut below = vec![0u32; nodes.len()];
-    let mut leaf_area = vec![0f32; nodes.len()];
-    for i in (0..nodes.len()).rev() {
-        let n = &nodes[i];
-        if n.count() > 0 {
-            below[i] = n.count() as u32;
-            leaf_area[i] = area(n);
-        } else {
-            let o = n.offset() as usize;
-            below[i] = below[i + 1] + below[o];
-            leaf_area[i] = leaf_area[i + 1] + leaf_area[o];
-        }
-    }
-    // A small, coherent subtree is one leaf (see MERGE_LEAF); its triangles
-    // are contiguous slots starting at its leftmost leaf.
-    let is_leaf = |c: usize| {
-        nodes[c].count() > 0 || (below[c] as usize <= MERGE_LEAF && leaf_area[c] >= MERGE_AREA_RATIO * area(&nodes[c]))
-    };
+    debug_assert_eq!(nodes.len(), plans.len());
     let as_leaf = |c: usize| {
-        is_leaf(c).then(|| {
+        (plans[c].leaf > 0).then(|| {
             let mut f = c;
             while nodes[f].count() == 0 {
                 f += 1;
             }
-            (nodes[f].offset(), below[c])
+            (nodes[f].offset(), plans[c].leaf as u32)
         })
     };
     if let Some(leaf) = as_leaf(0) {
         return (PageVec::with_capacity(0), Some(leaf));
     }
-    let plans = plan(nodes, &is_leaf);
     // Every wide node replaces at least one of the (n - 1) / 2 binary
     // interior nodes: an upper bound, given back below.
     let mut wide = PageVec::with_capacity(nodes.len() / 2 + 1);
@@ -276,8 +288,8 @@ pub(crate) fn collapse(nodes: &[Node]) -> (PageVec<WideNode>, Option<(u32, u32)>
         let n = &nodes[b];
         let (mut kids, mut len) = ([0usize; WIDTH], 0);
         let (kl, kr) = plans[b].open;
-        collect(nodes, &plans, b + 1, kl, &mut kids, &mut len);
-        collect(nodes, &plans, n.offset() as usize, kr, &mut kids, &mut len);
+        collect(nodes, plans, b + 1, kl, &mut kids, &mut len);
+        collect(nodes, plans, n.offset() as usize, kr, &mut kids, &mut len);
         let kids = &kids[..len];
         let mut w = WideNode::default();
         let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
