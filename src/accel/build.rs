@@ -31,6 +31,7 @@ use super::wide::{Below, Plan};
 use super::{decode, encode, Node, MAX_LEAF, STACK_SIZE};
 use crate::geometry::Aabb;
 use crate::math::{Vec3, Vec4};
+use glam::Vec4Swizzles;
 
 /// Buckets per axis for large nodes; small nodes use fewer, which is cheaper
 /// and loses little when there are few references.
@@ -92,11 +93,13 @@ impl Box4 {
         d.x * d.y + d.y * d.z + d.z * d.x
     }
     /// [`Box4::half_area`] of a box known to be non-empty (the SAH sweep's
-    /// unions of occupied buckets): the same value without the test.
+    /// unions of occupied buckets): the same value without the test, the
+    /// three products in one SIMD multiply (then added in the same order).
     #[inline(always)]
     fn half_area_nonempty(&self) -> f32 {
         let d = self.max - self.min;
-        d.x * d.y + d.y * d.z + d.z * d.x
+        let p = d * d.yzxw();
+        p.x + p.y + p.z
     }
     fn aabb(&self) -> Aabb {
         Aabb { min: self.min.truncate(), max: self.max.truncate() }

@@ -165,10 +165,11 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
 /// `(area-weighted cost, axis, bin)`, or `None` when no boundary has
 /// references on both sides.
 ///
-/// The sweep visits only the occupied buckets: the boundaries between two
-/// neighbouring occupied buckets all split the references the same way and
-/// have bit-identical costs (min/max unions are exact), so the first of them,
-/// which a sweep over all boundaries would keep, is the one reported.
+/// The sweep visits only the occupied buckets, found as the set bits of a
+/// mask: the boundaries between two neighbouring occupied buckets all split
+/// the references the same way and have bit-identical costs (min/max unions
+/// are exact), so the first of them, which a sweep over all boundaries would
+/// keep, is the one reported.
 pub(super) fn best_bucket_split<const NB: usize, const A: usize>(
     refs: &[Ref],
     binner: &Binner,
@@ -201,34 +202,56 @@ pub(super) fn best_bucket_split<const NB: usize, const A: usize>(
             continue;
         }
         let (boxes, counts) = (&bins.boxes[slot], &bins.counts[slot]);
-        let mut occupied = [0usize; NB];
-        let mut k = 0;
-        for (i, &c) in counts.iter().enumerate() {
-            occupied[k] = i;
-            k += (c != 0) as usize;
-        }
-        let occupied = &occupied[..k];
-        // Right-to-left sweep: cost contribution of the upper side at each boundary.
+        // Bit `i`: bucket `i` is occupied. The boundaries are those above
+        // each occupied bucket but the highest.
+        let occupied = occupied_mask(counts);
+        let lowest = occupied.trailing_zeros() as usize;
+        let upper = occupied & occupied.wrapping_sub(1);
+        // Right-to-left sweep: `right_cost[i]`, the cost contribution of
+        // the upper side of the boundary below occupied bucket `i`.
         let mut right_cost = [0.0f32; NB];
         let (mut rb, mut rn) = (Box4::EMPTY, 0u32);
-        for j in (1..k).rev() {
-            let i = occupied[j];
+        let mut m = upper;
+        while m != 0 {
+            let i = (u32::BITS - 1 - m.leading_zeros()) as usize;
             rb = rb.union(&boxes[i]);
             rn += counts[i];
-            right_cost[j] = rb.half_area_nonempty() * rn as f32;
+            right_cost[i] = rb.half_area_nonempty() * rn as f32;
+            m ^= 1 << i;
         }
+        // Left-to-right: bucket `i` and those below it on the lower side,
+        // `next` (the next occupied one) and those above on the upper side.
         let (mut lb, mut ln) = (Box4::EMPTY, 0u32);
-        for j in 1..k {
-            let i = occupied[j - 1];
+        let (mut i, mut m) = (lowest, upper);
+        while m != 0 {
+            let next = m.trailing_zeros() as usize;
             lb = lb.union(&boxes[i]);
             ln += counts[i];
-            let cost = lb.half_area_nonempty() * ln as f32 + right_cost[j];
+            let cost = lb.half_area_nonempty() * ln as f32 + right_cost[next];
             if best.is_none_or(|(c, ..)| cost < c) {
                 best = Some((cost, axis, i + 1));
             }
+            i = next;
+            m &= m - 1;
         }
     }
     best
+}
+
+// The occupied buckets of a set are the bits of a `u32`.
+const _: () = assert!(BINS <= 32);
+
+/// Bit `i` set when `counts[i] != 0` (`NB <= 32`, a multiple of 4): one
+/// SIMD conversion and comparison per four buckets (a count converts to a
+/// float that is 0 only when the count is).
+#[inline(always)]
+fn occupied_mask<const NB: usize>(counts: &[u32; NB]) -> u32 {
+    let mut m = 0;
+    for (q, c) in counts.chunks_exact(4).enumerate() {
+        let v = Vec4::new(c[0] as i32 as f32, c[1] as i32 as f32, c[2] as i32 as f32, c[3] as i32 as f32);
+        m |= v.cmpne(Vec4::ZERO).bitmask() << (4 * q);
+    }
+    m
 }
 
 /// [`best_bucket_split`] for two references (8 buckets), without the
