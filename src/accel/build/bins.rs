@@ -96,9 +96,43 @@ struct Bins<const NB: usize, const A: usize> {
 }
 
 impl<const NB: usize, const A: usize> Bins<NB, A> {
+    /// Empty buckets, by value (the parallel binning's partial sets).
+    #[allow(unsafe_code)]
     fn new(axis: usize) -> Self {
+        let mut b = std::mem::MaybeUninit::uninit();
+        Self::empty_in(&mut b, axis);
+        // SAFETY: `empty_in` initialised every field.
+        unsafe { b.assume_init() }
+    }
+    /// Empty buckets, written in place into `slot` one bucket at a time.
+    /// The nested array expression `[[Box4::EMPTY; NB]; A]` compiled to
+    /// one row built on the stack, copied `A` times and then once more into
+    /// place, and returning the set by value adds one more copy: `memcpy`
+    /// calls of up to 80 instructions each, per node, where straight stores
+    /// take one instruction per vector.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn empty_in(slot: &mut std::mem::MaybeUninit<Self>, axis: usize) -> &mut Self {
         debug_assert!(A == 3 || (A == 1 && axis < 3));
-        Bins { boxes: [[Box4::EMPTY; NB]; A], counts: [[0; NB]; A], axis }
+        let p = slot.as_mut_ptr();
+        // SAFETY: `p` points at an (uninitialised) `Self`. Each field is
+        // written through a raw place pointer (no reference to
+        // uninitialised memory is made): the `NB * A` boxes of `boxes` (an
+        // array of arrays is `NB * A` contiguous `Box4`s), the `NB * A`
+        // counts of `counts`, and `axis`. Every field of this plain data is
+        // then initialised, so `assume_init_mut` is sound.
+        unsafe {
+            let boxes = (&raw mut (*p).boxes).cast::<Box4>();
+            for k in 0..NB * A {
+                boxes.add(k).write(Box4::EMPTY);
+            }
+            let counts = (&raw mut (*p).counts).cast::<u32>();
+            for k in 0..NB * A {
+                counts.add(k).write(0);
+            }
+            (&raw mut (*p).axis).write(axis);
+            slot.assume_init_mut()
+        }
     }
     /// The axis of bucket set `slot`.
     #[inline(always)]
@@ -139,7 +173,8 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
         // Neighbouring references mostly fall into the same buckets; two
         // bucket sets (merged exactly at the end) halve the chains of
         // dependent updates.
-        let mut other = Self::new(self.axis);
+        let mut storage = std::mem::MaybeUninit::uninit();
+        let other = Self::empty_in(&mut storage, self.axis);
         let mut pairs = refs.chunks_exact(2);
         for p in &mut pairs {
             self.add_one(&p[0], binner);
@@ -148,7 +183,7 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
         for r in pairs.remainder() {
             self.add_one(r, binner);
         }
-        self.merge_from(&other);
+        self.merge_from(other);
     }
     fn merge_from(&mut self, o: &Self) {
         for slot in 0..A {
@@ -176,9 +211,10 @@ pub(super) fn best_bucket_split<const NB: usize, const A: usize>(
     axis: usize,
 ) -> Option<(f32, usize, usize)> {
     // Filled in place (a `Bins` is kilobytes: moving it costs a memcpy).
-    let mut bins = Bins::<NB, A>::new(axis);
+    let mut storage = std::mem::MaybeUninit::uninit();
+    let bins = Bins::<NB, A>::empty_in(&mut storage, axis);
     if refs.len() >= PAR_BIN {
-        bins = refs
+        *bins = refs
             .par_chunks(PAR_BIN)
             .map(|c| {
                 let mut b = Bins::<NB, A>::new(axis);
