@@ -216,9 +216,8 @@ pub(super) fn build(n: usize, triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sy
     // One reference per triangle, written in place in parallel (in huge
     // pages when large, see `pages`); the rare invalid triangles leave a
     // marked reference, removed afterwards.
-    let mut refs = PageVec::from_elem(Ref::INVALID, n);
     let invalid = AtomicBool::new(false);
-    refs.par_iter_mut().enumerate().for_each(|(i, r)| match valid(i) {
+    let mut refs = PageVec::par_fill(n, Ref::INVALID, |i, r| match valid(i) {
         Some(v) => *r = v,
         None => invalid.store(true, Ordering::Relaxed),
     });
@@ -249,9 +248,11 @@ fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aab
     }
     let mut tree = Tree::for_refs::<MERGE>(refs.len());
     let ext = extent(&refs);
+    // Written by the leaves as they are made (in parallel, while their
+    // references are in cache).
+    let mut prims = vec![0; refs.len()];
     // Not shrunk: every caller converts the nodes and drops them.
-    build_rec::<MERGE>(&mut refs, 0, 0, ext, &mut tree);
-    let prims = refs.iter().map(Ref::id).collect();
+    build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut tree);
     (tree, prims, ext.bounds.aabb())
 }
 
@@ -270,15 +271,26 @@ fn node(b: &Box4, offset: usize, meta: u32) -> Node {
 
 /// Builds the subtree over `refs` (which start at `first` in the global
 /// reference array and have extent `ext`), appending its nodes to `nodes`
-/// in depth-first order. Interior offsets are indices into `nodes`. With
+/// in depth-first order, and writes the input index of each leaf-ordered
+/// reference to `ids` (`refs.len()` of them). Interior offsets are indices into `nodes`. With
 /// `MERGE`, also writes the nodes' plans, each once its children's are
 /// made, and returns what the parent's plan needs of the subtree.
-fn build_rec<const MERGE: bool>(refs: &mut [Ref], first: usize, depth: usize, ext: Extent, tree: &mut Tree) -> Below {
+fn build_rec<const MERGE: bool>(
+    refs: &mut [Ref],
+    ids: &mut [u32],
+    first: usize,
+    depth: usize,
+    ext: Extent,
+    tree: &mut Tree,
+) -> Below {
     let n = refs.len();
     let me = tree.nodes.len();
     tree.push::<MERGE>(node(&ext.bounds, first, (n as u32) << 2));
     let (axis, mid, lext, rext) = match choose_split::<MERGE>(refs, &ext, depth) {
         Split::Leaf => {
+            for (id, r) in ids.iter_mut().zip(refs.iter()) {
+                *id = r.id();
+            }
             if !MERGE {
                 return Below::NONE;
             }
@@ -300,12 +312,13 @@ fn build_rec<const MERGE: bool>(refs: &mut [Ref], first: usize, depth: usize, ex
         }
     };
     let (left, right) = refs.split_at_mut(mid);
+    let (lids, rids) = ids.split_at_mut(mid);
     let (second, lb, rb) = if n >= PAR_SPLIT {
-        build_children_par::<MERGE>(left, right, first, depth, (lext, rext), tree)
+        build_children_par::<MERGE>((left, lids), (right, rids), first, depth, (lext, rext), tree)
     } else {
-        let lb = build_rec::<MERGE>(left, first, depth + 1, lext, tree);
+        let lb = build_rec::<MERGE>(left, lids, first, depth + 1, lext, tree);
         let base = tree.nodes.len();
-        let rb = build_rec::<MERGE>(right, first + mid, depth + 1, rext, tree);
+        let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, tree);
         (base, lb, rb)
     };
     tree.nodes[me] = node(&ext.bounds, second, axis as u32);
@@ -324,8 +337,8 @@ fn build_rec<const MERGE: bool>(refs: &mut [Ref], first: usize, depth: usize, ex
 /// its own tree that is appended afterwards: the same nodes and plans
 /// either way (a plan holds no node index).
 fn build_children_par<const MERGE: bool>(
-    left: &mut [Ref],
-    right: &mut [Ref],
+    (left, lids): (&mut [Ref], &mut [u32]),
+    (right, rids): (&mut [Ref], &mut [u32]),
     first: usize,
     depth: usize,
     (lext, rext): (Extent, Extent),
@@ -337,18 +350,18 @@ fn build_children_par<const MERGE: bool>(
     let (lb, (rb, right_tree)) = rayon::join(
         || {
             let mut g = shared.lock().unwrap();
-            let lb = build_rec::<MERGE>(left, first, depth + 1, lext, g.1);
+            let lb = build_rec::<MERGE>(left, lids, first, depth + 1, lext, g.1);
             g.0 = Some(g.1.nodes.len());
             lb
         },
         || {
             if let Ok(mut g) = shared.try_lock() {
                 if g.0.is_some() {
-                    return (build_rec::<MERGE>(right, first + mid, depth + 1, rext, g.1), None);
+                    return (build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, g.1), None);
                 }
             }
             let mut own = Tree::for_refs::<MERGE>(right.len());
-            (build_rec::<MERGE>(right, first + mid, depth + 1, rext, &mut own), Some(own))
+            (build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut own), Some(own))
         },
     );
     let (left_end, tree) = shared.into_inner().unwrap();

@@ -270,17 +270,17 @@ struct Leaves {
 /// Collapses the binary `tree` (by its plans) into the traversal tree and packs its leaves
 /// (slots mapped to the caller's triangles by `prims`) into blocks written by
 /// `set`.
-fn pack<B: tri4::Block>(
+fn pack<B: tri4::Block + Send + Sync>(
     tree: &build::Tree,
     prims: &[u32],
-    set: impl Fn(&mut B, usize, u32),
+    set: impl Fn(&mut B, usize, u32) + Sync,
 ) -> (PageVec<wide::WideNode>, Option<LeafRef>, PageVec<B>) {
     let nodes = &tree.nodes;
     let (mut wide, root) = wide::collapse(nodes, &tree.plans);
     // Leaf children point at their triangle block and lanes instead of the
     // first slot. A leaf opens at most one block, and a binary tree of n
     // nodes has (n + 1) / 2 leaves.
-    let mut packer = tri4::Packer::new(set, prims, nodes.len() / 2 + 1);
+    let mut packer = tri4::Packer::new(nodes.len() / 2 + 1);
     let root_leaf = root.map(|(first, count)| {
         let (block, mask) = packer.place(first, count as usize);
         LeafRef { block, mask }
@@ -293,7 +293,7 @@ fn pack<B: tri4::Block>(
             }
         }
     }
-    (wide, root_leaf, packer.finish())
+    (wide, root_leaf, packer.finish(prims, set))
 }
 
 impl Bvh {

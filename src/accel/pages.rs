@@ -80,13 +80,60 @@ impl<T: Copy> PageVec<T> {
         PageVec { ptr, len, cap, mapped: 0 }
     }
 
-    /// `n` copies of `x`.
-    pub(crate) fn from_elem(x: T, n: usize) -> PageVec<T> {
+    /// `n` elements, each `init` changed in place by `f(i, &mut element)`,
+    /// computed and written in parallel (rayon, in chunks): each page is
+    /// first touched, and so faulted in, by the thread that fills it, and no
+    /// element is copied once made. The same contents as a sequential loop.
+    pub(crate) fn par_fill(n: usize, init: T, f: impl Fn(usize, &mut T) + Sync) -> PageVec<T>
+    where
+        T: Send + Sync,
+    {
+        use rayon::prelude::*;
+        const CHUNK: usize = 4096;
         let mut v = Self::with_capacity(n);
-        for _ in 0..n {
-            v.push(x);
+        if v.cap < n {
+            // A large vector without a mapping starts empty on the heap.
+            for i in 0..n {
+                v.push(init);
+                f(i, &mut v[i]);
+            }
+            return v;
         }
+        let room = v.spare(n);
+        room.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            for (k, slot) in chunk.iter_mut().enumerate() {
+                f(c * CHUNK + k, slot.write(init));
+            }
+        });
+        // SAFETY: `n <= cap`, and every one of the first `n` slots was
+        // written above (the chunks cover `0..n`; a panic in `f` would
+        // have propagated before this line).
+        #[allow(unsafe_code)]
+        unsafe {
+            v.set_len(n)
+        };
         v
+    }
+
+    /// The first `n` slots of an empty vector's buffer (`n <= cap`), to
+    /// be written before [`PageVec::set_len`].
+    #[allow(unsafe_code)]
+    fn spare(&mut self, n: usize) -> &mut [std::mem::MaybeUninit<T>] {
+        assert!(self.len == 0 && n <= self.cap);
+        // SAFETY: the buffer has room for `cap >= n` elements owned by
+        // `self` (borrowed mutably here); `MaybeUninit` needs no
+        // initialisation.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.as_ptr().cast(), n) }
+    }
+
+    /// Sets the length.
+    ///
+    /// # Safety
+    /// `n <= cap`, and the first `n` elements are initialised.
+    #[allow(unsafe_code)]
+    unsafe fn set_len(&mut self, n: usize) {
+        debug_assert!(n <= self.cap);
+        self.len = n;
     }
 
     /// Takes the heap `Vec` out (`mapped == 0`), leaving an empty vector.
@@ -298,6 +345,25 @@ mod tests {
         let b = PageVec::from_vec(a.to_vec());
         assert_eq!(&b[..], &a[..]);
         NO_MAP.with(|f| f.set(false));
+    }
+
+    /// `par_fill` gives what a sequential loop gives, mapped or not, for
+    /// lengths around the chunk size and zero.
+    #[test]
+    fn parallel_fill_matches_a_sequential_one() {
+        let f = |i: usize| (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 7;
+        let set = |i: usize, x: &mut u64| *x ^= f(i) ^ 7;
+        for n in [0, 1, 4095, 4096, 4097, 3 * MIN_BYTES / 8 + 5] {
+            let a = PageVec::par_fill(n, 7, set);
+            assert_eq!(a.len(), n);
+            assert!(a.iter().enumerate().all(|(i, &x)| x == f(i)), "length {n}");
+        }
+        NO_MAP.with(|m| m.set(true));
+        let n = 3 * MIN_BYTES / 8 + 5;
+        let a = PageVec::par_fill(n, 7, set);
+        assert!(!a.is_mapped());
+        assert!(a.len() == n && a.iter().enumerate().all(|(i, &x)| x == f(i)));
+        NO_MAP.with(|m| m.set(false));
     }
 
     #[test]

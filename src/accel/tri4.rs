@@ -145,12 +145,14 @@ impl Block for IndexBlock {
 
 /// Lane writer for [`TriBlock`]s: stores the vertices `triangle(prim)` of
 /// triangle `prim` (one the build kept) in lane `j` of a block.
-pub(crate) fn vertex_lanes(triangle: impl Fn(usize) -> Option<[Vec3; 3]>) -> impl Fn(&mut TriBlock, usize, u32) {
+pub(crate) fn vertex_lanes(
+    triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync,
+) -> impl Fn(&mut TriBlock, usize, u32) + Sync {
     move |b, j, prim| b.set(j, &triangle(prim as usize).expect("a triangle the build kept"), prim)
 }
 
 /// Lane writer for [`IndexBlock`]s (vertex indices).
-pub(crate) fn index_lanes(indices: &[[u32; 3]]) -> impl Fn(&mut IndexBlock, usize, u32) + '_ {
+pub(crate) fn index_lanes(indices: &[[u32; 3]]) -> impl Fn(&mut IndexBlock, usize, u32) + Sync + '_ {
     move |b, j, prim| b.set(j, indices[prim as usize], prim)
 }
 
@@ -159,22 +161,24 @@ pub(crate) fn index_lanes(indices: &[[u32; 3]]) -> impl Fn(&mut IndexBlock, usiz
 ///
 /// Best fit among the most recent open block of each free-lane count, so
 /// leaves placed one after the other (siblings) mostly share blocks.
-pub(crate) struct Packer<'a, B: Block, S: Fn(&mut B, usize, u32)> {
-    /// Writes triangle `prim` into lane `j` of a block.
-    set: S,
-    prims: &'a [u32],
-    blocks: PageVec<B>,
+/// [`Packer::place`] only assigns lanes, in order; [`Packer::finish`] then
+/// writes the triangles into the blocks in parallel.
+pub(crate) struct Packer {
+    /// The leaf slot of each lane of each block, [`UNUSED`] for none.
+    lanes: PageVec<[u32; 4]>,
     /// `open[f]`: a block with `f` free lanes (the last ones).
     open: [Option<u32>; 4],
 }
 
-impl<'a, B: Block, S: Fn(&mut B, usize, u32)> Packer<'a, B, S> {
-    /// Packer writing lanes with `set`, with leaf slots mapped to the
-    /// caller's triangles by `prims`; `capacity` bounds the block count (an
-    /// upper bound costs only address space: the blocks are in huge pages
-    /// when many, see [`super::pages`]).
-    pub fn new(set: S, prims: &'a [u32], capacity: usize) -> Packer<'a, B, S> {
-        Packer { set, prims, blocks: PageVec::with_capacity(capacity), open: [None; 4] }
+/// An unused lane in [`Packer::lanes`].
+const UNUSED: u32 = u32::MAX;
+
+impl Packer {
+    /// Packer for at most `capacity` blocks (an upper bound costs only
+    /// address space: the lanes are in huge pages when many, see
+    /// [`super::pages`]).
+    pub fn new(capacity: usize) -> Packer {
+        Packer { lanes: PageVec::with_capacity(capacity), open: [None; 4] }
     }
 
     /// Places the leaf of slots `first..first + count` (`1 <= count <= 4`);
@@ -183,13 +187,13 @@ impl<'a, B: Block, S: Fn(&mut B, usize, u32)> Packer<'a, B, S> {
         debug_assert!((1..=4).contains(&count));
         let found = (count..4).find_map(|f| self.open[f].take().map(|b| (b, f)));
         let (b, free) = found.unwrap_or_else(|| {
-            self.blocks.push(B::EMPTY);
-            ((self.blocks.len() - 1) as u32, 4)
+            self.lanes.push([UNUSED; 4]);
+            ((self.lanes.len() - 1) as u32, 4)
         });
         let lane0 = 4 - free;
-        let block = &mut self.blocks[b as usize];
+        let lanes = &mut self.lanes[b as usize];
         for j in 0..count {
-            (self.set)(block, lane0 + j, self.prims[first as usize + j]);
+            lanes[lane0 + j] = first + j as u32;
         }
         if free > count {
             self.open[free - count] = Some(b);
@@ -197,9 +201,18 @@ impl<'a, B: Block, S: Fn(&mut B, usize, u32)> Packer<'a, B, S> {
         (b, ((1u32 << count) - 1) << lane0)
     }
 
-    /// The blocks.
-    pub fn finish(mut self) -> PageVec<B> {
-        self.blocks.shrink_to_fit();
-        self.blocks
+    /// The blocks, their lanes written by `set` (lane `j` of a block gets
+    /// `set(block, j, prims[slot])` for the slot placed there; unused lanes
+    /// stay as in [`Block::EMPTY`]), in parallel: the vertex reads are most
+    /// of the packing's time.
+    pub fn finish<B: Block + Send + Sync>(self, prims: &[u32], set: impl Fn(&mut B, usize, u32) + Sync) -> PageVec<B> {
+        let lanes = &self.lanes;
+        PageVec::par_fill(lanes.len(), B::EMPTY, |b, block| {
+            for (j, &slot) in lanes[b].iter().enumerate() {
+                if slot != UNUSED {
+                    set(block, j, prims[slot as usize]);
+                }
+            }
+        })
     }
 }
