@@ -325,7 +325,7 @@ fn build_rec<const MERGE: bool>(
     if !MERGE {
         return Below::NONE;
     }
-    let (plan, below) = Plan::interior(&tree.nodes[me], (&tree.plans[me + 1], lb), (&tree.plans[second], rb));
+    let (plan, below) = Plan::interior(&tree.nodes[me], &lb, &rb);
     tree.plans[me] = plan;
     below
 }

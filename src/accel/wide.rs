@@ -148,20 +148,20 @@ fn area(n: &Node) -> f32 {
     d.x * d.y + d.y * d.z + d.z * d.x
 }
 
-/// The collapse's choices for one binary node: the least cost (total
-/// surface area of the wide nodes) of covering its subtree with at most
-/// `j + 1` children of a wide node, and how.
+/// The collapse's choices for one binary node, kept for the top-down pass:
+/// how to cover its subtree with at most `j + 1` children of a wide node.
+/// (The costs of those covers are needed only by its parent's plan, so they
+/// travel up the build's recursion in [`Below`] instead: 10 bytes per node
+/// stay, not 52.)
 #[derive(Clone, Copy)]
 pub(crate) struct Plan {
-    /// `cost[j]`: with at most `j + 1` children.
-    cost: [f32; WIDTH],
-    /// `take[j]`: `(0, 0)` when the node itself is the one child (a leaf, or
-    /// a wide node of its own), else the numbers of children given to its
-    /// left and right binary children.
-    take: [(u8, u8); WIDTH],
+    /// `take[j]`: 0 when the node itself is the one child (a leaf, or a wide
+    /// node of its own), else the numbers of children given to its left and
+    /// right binary children, packed as `left << 4 | right`.
+    take: [u8; WIDTH],
     /// How a wide node made from this one shares its `WIDTH` children
-    /// between its two binary children.
-    open: (u8, u8),
+    /// between its two binary children (packed as `take`).
+    open: u8,
     /// The node's triangle count when it is a leaf of the wide tree (a
     /// binary leaf, or a small coherent subtree, see [`MERGE_LEAF`]), else 0.
     leaf: u8,
@@ -174,67 +174,84 @@ pub(crate) struct Below {
     tris: u32,
     /// Total area of the binary leaves below it.
     leaf_area: f32,
+    /// `cost[j]`: the least cost (total surface area of the wide nodes) of
+    /// covering the subtree with at most `j + 1` children.
+    cost: [f32; WIDTH],
 }
 
 impl Below {
     /// Stands for the subtree of a tree built without plans.
-    pub(crate) const NONE: Below = Below { tris: 0, leaf_area: 0.0 };
+    pub(crate) const NONE: Below = Below { tris: 0, leaf_area: 0.0, cost: [0.0; WIDTH] };
+}
+
+/// `(left, right)` child counts packed into one byte (each at most `WIDTH`).
+#[inline(always)]
+fn pack2(l: u8, r: u8) -> u8 {
+    l << 4 | r
+}
+
+/// The two counts of [`pack2`].
+#[inline(always)]
+fn unpack2(t: u8) -> (u8, u8) {
+    (t >> 4, t & 15)
 }
 
 impl Plan {
     /// A placeholder, overwritten once the node's subtree is built.
-    pub(crate) const NONE: Plan = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0), leaf: 0 };
+    pub(crate) const NONE: Plan = Plan { take: [0; WIDTH], open: 0, leaf: 0 };
 
     /// The plan of binary leaf `n` (of `1..=MAX_LEAF` triangles).
     #[inline]
     pub(crate) fn leaf(n: &Node) -> (Plan, Below) {
         let tris = n.count() as u32;
-        (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area: area(n) })
+        (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area: area(n), cost: [0.0; WIDTH] })
     }
 
     /// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with
-    /// the leaves fixed): the plan of interior binary node `n` from those of
-    /// its children `l` and `r` (made first: the builder calls this in post
-    /// order). The cost of a subtree is the least surface-area cost of
-    /// covering it with 1 to `WIDTH` children, where a child is a leaf or a
-    /// wide node whose children are chosen the same way. With the leaves
-    /// fixed their cost is the same in every collapse, so the cost is the
-    /// total area of the wide nodes: the expected number of node steps of a
-    /// random ray. Unlike opening the largest child until a node is full,
-    /// this avoids the many two-child wide nodes a greedy top-down collapse
-    /// leaves near the leaves (on the 1M-triangle sphere 104 156 wide nodes,
-    /// 46 574 of them with two children, against 66 935 here: 70.3 -> 61.2
-    /// bytes per triangle, 1.5 % fewer closest-hit instructions per ray).
+    /// the leaves fixed): the plan of interior binary node `n` from what its
+    /// children's plans left in `l` and `r` (made first: the builder calls
+    /// this in post order). The cost of a subtree is the least surface-area
+    /// cost of covering it with 1 to `WIDTH` children, where a child is a
+    /// leaf or a wide node whose children are chosen the same way. With the
+    /// leaves fixed their cost is the same in every collapse, so the cost is
+    /// the total area of the wide nodes: the expected number of node steps
+    /// of a random ray. Unlike opening the largest child until a node is
+    /// full, this avoids the many two-child wide nodes a greedy top-down
+    /// collapse leaves near the leaves (on the 1M-triangle sphere 104 156
+    /// wide nodes, 46 574 of them with two children, against 66 935 here:
+    /// 70.3 -> 61.2 bytes per triangle, 1.5 % fewer closest-hit
+    /// instructions per ray).
     ///
     /// A small, coherent subtree is one leaf (see [`MERGE_LEAF`]); its
     /// triangles are contiguous slots starting at its leftmost leaf.
     #[inline]
-    pub(crate) fn interior(n: &Node, (l, lb): (&Plan, Below), (r, rb): (&Plan, Below)) -> (Plan, Below) {
-        let below = Below { tris: lb.tris + rb.tris, leaf_area: lb.leaf_area + rb.leaf_area };
-        if below.tris as usize <= MERGE_LEAF && below.leaf_area >= MERGE_AREA_RATIO * area(n) {
-            return (Plan { leaf: below.tris as u8, ..Plan::NONE }, below);
+    pub(crate) fn interior(n: &Node, l: &Below, r: &Below) -> (Plan, Below) {
+        let (tris, leaf_area) = (l.tris + r.tris, l.leaf_area + r.leaf_area);
+        if tris as usize <= MERGE_LEAF && leaf_area >= MERGE_AREA_RATIO * area(n) {
+            return (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area, cost: [0.0; WIDTH] });
         }
         // split[j]: least cost of giving `j + 1` children to the two sides.
         // (For each `j`, ascending left shares: the first least one wins.)
-        let mut split = [(f32::INFINITY, (0u8, 0u8)); WIDTH];
+        let mut split = [(f32::INFINITY, 0u8); WIDTH];
         for (kl, &cl) in l.cost.iter().enumerate().take(WIDTH - 1) {
             for (kr, &cr) in r.cost.iter().enumerate().take(WIDTH - 1 - kl) {
                 let c = cl + cr;
                 let sj = &mut split[(kl + kr + 1) & (WIDTH - 1)];
                 if c < sj.0 {
-                    *sj = (c, (kl as u8 + 1, kr as u8 + 1));
+                    *sj = (c, pack2(kl as u8 + 1, kr as u8 + 1));
                 }
             }
         }
         let mut p = Plan { open: split[WIDTH - 1].1, ..Plan::NONE };
-        p.cost[0] = area(n) + split[WIDTH - 1].0;
+        let mut below = Below { tris, leaf_area, cost: [0.0; WIDTH] };
+        below.cost[0] = area(n) + split[WIDTH - 1].0;
         // With one more child allowed: the split if it is cheaper, else as before.
-        let (mut cost, mut take) = (p.cost[0], (0, 0));
+        let (mut cost, mut take) = (below.cost[0], 0);
         for (j, &(c, t)) in split.iter().enumerate().skip(1) {
             if c < cost {
                 (cost, take) = (c, t);
             }
-            (p.cost[j], p.take[j]) = (cost, take);
+            (below.cost[j], p.take[j]) = (cost, take);
         }
         (p, below)
     }
@@ -243,7 +260,7 @@ impl Plan {
 /// Appends to `kids` the (at most `k`) children that cover binary node `n`
 /// by its plan.
 fn collect(nodes: &[Node], plans: &[Plan], n: usize, k: u8, kids: &mut [usize; WIDTH], len: &mut usize) {
-    match plans[n].take[k as usize - 1] {
+    match unpack2(plans[n].take[k as usize - 1]) {
         (0, _) => {
             kids[*len] = n;
             *len += 1;
@@ -287,7 +304,7 @@ pub(crate) fn collapse(nodes: &[Node], plans: &[Plan]) -> (PageVec<WideNode>, Op
     while let Some((b, slot)) = stack.pop() {
         let n = &nodes[b];
         let (mut kids, mut len) = ([0usize; WIDTH], 0);
-        let (kl, kr) = plans[b].open;
+        let (kl, kr) = unpack2(plans[b].open);
         collect(nodes, plans, b + 1, kl, &mut kids, &mut len);
         collect(nodes, plans, n.offset() as usize, kr, &mut kids, &mut len);
         let kids = &kids[..len];
