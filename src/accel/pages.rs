@@ -243,33 +243,6 @@ impl<T: Copy> PageVec<T> {
             self.push(x);
         }
     }
-
-    /// Gives back the room beyond the length: heap buffers shrink, mappings
-    /// return their unused whole huge pages.
-    #[allow(unsafe_code)]
-    pub(crate) fn shrink_to_fit(&mut self) {
-        if !self.is_mapped() {
-            let mut v = self.take_heap();
-            v.shrink_to_fit();
-            *self = Self::from_heap(v);
-            return;
-        }
-        #[cfg(target_os = "linux")]
-        {
-            let keep = (self.len * std::mem::size_of::<T>()).max(1).div_ceil(HUGE) * HUGE;
-            if keep < self.mapped {
-                // SAFETY: `[ptr + keep, ptr + mapped)` is the tail of this
-                // vector's own mapping, page aligned (a multiple of 2 MiB
-                // from its start) and past every element.
-                let tail = unsafe { self.ptr.as_ptr().cast::<u8>().add(keep) };
-                // SAFETY: see above; unmapped once, and never used again
-                // (the capacity shrinks to the kept part).
-                unsafe { libc::munmap(tail.cast(), self.mapped - keep) };
-                self.mapped = keep;
-                self.cap = keep / std::mem::size_of::<T>();
-            }
-        }
-    }
 }
 
 impl<T: Copy> Deref for PageVec<T> {
@@ -373,8 +346,6 @@ mod tests {
         a.push(4);
         a[0] = 7;
         assert_eq!(&a[..], &[7, 2, 3, 4]);
-        a.shrink_to_fit();
-        assert_eq!(&a[..], &[7, 2, 3, 4]);
         let e = PageVec::<u64>::with_capacity(0);
         assert!(e.is_empty());
     }
@@ -393,7 +364,7 @@ mod tests {
     }
 
     #[test]
-    fn pushing_past_the_capacity_grows_into_a_mapping_and_shrinks_back() {
+    fn pushing_past_the_capacity_grows_into_a_mapping() {
         let mut a = PageVec::with_capacity(3);
         let n = 3 * MIN_BYTES / 8;
         for i in 0..n as u64 {
@@ -403,10 +374,8 @@ mod tests {
         assert!(a.is_mapped());
         assert_eq!(a.len(), n);
         assert!(a.iter().enumerate().all(|(i, &x)| x == i as u64));
-        // A bound far above the final length gives its room back.
         let mut b = PageVec::with_capacity(16 * n);
         b.extend_from_slice(&a);
-        b.shrink_to_fit();
         assert_eq!(&b[..], &a[..]);
     }
 }

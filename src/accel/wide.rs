@@ -165,6 +165,10 @@ pub(crate) struct Plan {
     /// The node's triangle count when it is a leaf of the wide tree (a
     /// binary leaf, or a small coherent subtree, see [`MERGE_LEAF`]), else 0.
     leaf: u8,
+    /// The number of wide nodes below the one made from this node (by
+    /// `open`): the size of its part of the wide array, which lets the
+    /// collapse fill subtrees in parallel.
+    inner: u32,
 }
 
 /// What the plan of a binary node's parent needs to know of its subtree.
@@ -177,11 +181,13 @@ pub(crate) struct Below {
     /// `cost[j]`: the least cost (total surface area of the wide nodes) of
     /// covering the subtree with at most `j + 1` children.
     cost: [f32; WIDTH],
+    /// `wides[j]`: the number of wide nodes that cover makes.
+    wides: [u32; WIDTH],
 }
 
 impl Below {
     /// Stands for the subtree of a tree built without plans.
-    pub(crate) const NONE: Below = Below { tris: 0, leaf_area: 0.0, cost: [0.0; WIDTH] };
+    pub(crate) const NONE: Below = Below { tris: 0, leaf_area: 0.0, cost: [0.0; WIDTH], wides: [0; WIDTH] };
 }
 
 /// `(left, right)` child counts packed into one byte (each at most `WIDTH`).
@@ -198,13 +204,13 @@ fn unpack2(t: u8) -> (u8, u8) {
 
 impl Plan {
     /// A placeholder, overwritten once the node's subtree is built.
-    pub(crate) const NONE: Plan = Plan { take: [0; WIDTH], open: 0, leaf: 0 };
+    pub(crate) const NONE: Plan = Plan { take: [0; WIDTH], open: 0, leaf: 0, inner: 0 };
 
     /// The plan of binary leaf `n` (of `1..=MAX_LEAF` triangles).
     #[inline]
     pub(crate) fn leaf(n: &Node) -> (Plan, Below) {
         let tris = n.count() as u32;
-        (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area: area(n), cost: [0.0; WIDTH] })
+        (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area: area(n), ..Below::NONE })
     }
 
     /// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with
@@ -228,7 +234,7 @@ impl Plan {
     pub(crate) fn interior(n: &Node, l: &Below, r: &Below) -> (Plan, Below) {
         let (tris, leaf_area) = (l.tris + r.tris, l.leaf_area + r.leaf_area);
         if tris as usize <= MERGE_LEAF && leaf_area >= MERGE_AREA_RATIO * area(n) {
-            return (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area, cost: [0.0; WIDTH] });
+            return (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area, ..Below::NONE });
         }
         // split[j]: least cost of giving `j + 1` children to the two sides.
         // (For each `j`, ascending left shares: the first least one wins.)
@@ -242,16 +248,25 @@ impl Plan {
                 }
             }
         }
-        let mut p = Plan { open: split[WIDTH - 1].1, ..Plan::NONE };
-        let mut below = Below { tris, leaf_area, cost: [0.0; WIDTH] };
+        // Wide nodes made by the cover that gives the packed counts `t` to
+        // the two sides (`t != 0`: each count at least 1, so `k - 1` below
+        // is in range; the mask only spares the bounds test).
+        let wides = |t: u8| {
+            let (kl, kr) = unpack2(t);
+            l.wides[(kl as usize + WIDTH - 1) & (WIDTH - 1)] + r.wides[(kr as usize + WIDTH - 1) & (WIDTH - 1)]
+        };
+        let open = split[WIDTH - 1].1;
+        let mut p = Plan { open, inner: wides(open), ..Plan::NONE };
+        let mut below = Below { tris, leaf_area, ..Below::NONE };
         below.cost[0] = area(n) + split[WIDTH - 1].0;
+        below.wides[0] = 1 + p.inner;
         // With one more child allowed: the split if it is cheaper, else as before.
-        let (mut cost, mut take) = (below.cost[0], 0);
+        let (mut cost, mut take, mut made) = (below.cost[0], 0, below.wides[0]);
         for (j, &(c, t)) in split.iter().enumerate().skip(1) {
             if c < cost {
-                (cost, take) = (c, t);
+                (cost, take, made) = (c, t, wides(t));
             }
-            (below.cost[j], p.take[j]) = (cost, take);
+            (below.cost[j], p.take[j], below.wides[j]) = (cost, take, made);
         }
         (p, below)
     }
@@ -295,42 +310,79 @@ pub(crate) fn collapse(nodes: &[Node], plans: &[Plan]) -> (PageVec<WideNode>, Op
     if let Some(leaf) = as_leaf(0) {
         return (PageVec::with_capacity(0), Some(leaf));
     }
-    // Every wide node replaces at least one of the (n - 1) / 2 binary
-    // interior nodes: an upper bound, given back below.
-    let mut wide = PageVec::with_capacity(nodes.len() / 2 + 1);
-    wide.push(WideNode::default());
-    // (binary interior node, wide slot to fill)
-    let mut stack = vec![(0usize, 0usize)];
-    while let Some((b, slot)) = stack.pop() {
-        let n = &nodes[b];
-        let (mut kids, mut len) = ([0usize; WIDTH], 0);
-        let (kl, kr) = unpack2(plans[b].open);
-        collect(nodes, plans, b + 1, kl, &mut kids, &mut len);
-        collect(nodes, plans, n.offset() as usize, kr, &mut kids, &mut len);
-        let kids = &kids[..len];
-        let mut w = WideNode::default();
-        let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
-        for (k, &c) in kids.iter().enumerate() {
-            let cn = &nodes[c];
-            for a in 0..3 {
-                lo[a][k] = cn.lo[a];
-                hi[a][k] = cn.hi[a];
-            }
-            w.valid |= 1 << k;
-            if let Some((first, count)) = as_leaf(c) {
-                w.index[k] = first;
-                w.count[k] = count as u8;
-            } else {
-                w.index[k] = wide.len() as u32;
-                wide.push(WideNode::default());
-                stack.push((c, w.index[k] as usize));
-            }
-        }
-        let halves = |v: [f32; WIDTH]| [Vec4::new(v[0], v[1], v[2], v[3]), Vec4::new(v[4], v[5], v[6], v[7])];
-        w.lo = lo.map(halves);
-        w.hi = hi.map(halves);
-        wide[slot] = w;
-    }
-    wide.shrink_to_fit();
+    // Node 0 is the root's; `fill` writes the others, each once.
+    let mut wide = PageVec::par_fill(1 + plans[0].inner as usize, WideNode::default(), |_, _| {});
+    let (root, below) = wide.split_at_mut(1);
+    root[0] = fill(nodes, plans, 0, 1, below);
     (wide, None)
+}
+
+/// One child's part of [`fill`]: the binary node, the index of its first
+/// descendant, the slots of its descendants, and its own slot.
+type FillJob<'a> = (usize, usize, &'a mut [WideNode], &'a mut WideNode);
+
+/// Wide subtrees at least this large are filled in parallel.
+const PAR_FILL: usize = 256;
+
+/// The wide node made from binary interior node `b`, whose wide children
+/// and their subtrees are written to `region` (`plans[b].inner` nodes,
+/// starting at index `base` of the wide array), in the order of a
+/// depth-first pass that numbers a node's children together and then
+/// visits them last first: the children, then the last one's subtree, …,
+/// then the first one's.
+fn fill(nodes: &[Node], plans: &[Plan], b: usize, base: usize, region: &mut [WideNode]) -> WideNode {
+    let n = &nodes[b];
+    let (mut kids, mut len) = ([0usize; WIDTH], 0);
+    let (kl, kr) = unpack2(plans[b].open);
+    collect(nodes, plans, b + 1, kl, &mut kids, &mut len);
+    collect(nodes, plans, n.offset() as usize, kr, &mut kids, &mut len);
+    let kids = &kids[..len];
+    let mut w = WideNode::default();
+    let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
+    // The interior children, in order; they take the first slots of `region`.
+    let (mut inner, mut m) = ([0usize; WIDTH], 0);
+    for (k, &c) in kids.iter().enumerate() {
+        let cn = &nodes[c];
+        for a in 0..3 {
+            lo[a][k] = cn.lo[a];
+            hi[a][k] = cn.hi[a];
+        }
+        w.valid |= 1 << k;
+        if plans[c].leaf > 0 {
+            // Its triangles are contiguous slots from its leftmost leaf.
+            let mut f = c;
+            while nodes[f].count() == 0 {
+                f += 1;
+            }
+            (w.index[k], w.count[k]) = (nodes[f].offset(), plans[c].leaf);
+        } else {
+            w.index[k] = (base + m) as u32;
+            inner[m] = c;
+            m += 1;
+        }
+    }
+    let halves = |v: [f32; WIDTH]| [Vec4::new(v[0], v[1], v[2], v[3]), Vec4::new(v[4], v[5], v[6], v[7])];
+    w.lo = lo.map(halves);
+    w.hi = hi.map(halves);
+    // Each interior child's subtree, last child first.
+    let parallel = region.len() >= PAR_FILL;
+    let (slots, mut rest) = region.split_at_mut(m);
+    let mut rest_base = base + m;
+    let mut jobs: [Option<FillJob>; WIDTH] = Default::default();
+    for (job, (&c, slot)) in jobs.iter_mut().zip(inner[..m].iter().zip(slots.iter_mut()).rev()) {
+        let (part, tail) = std::mem::take(&mut rest).split_at_mut(plans[c].inner as usize);
+        *job = Some((c, rest_base, part, slot));
+        rest_base += plans[c].inner as usize;
+        rest = tail;
+    }
+    debug_assert!(rest.is_empty(), "the plans' counts of wide nodes add up");
+    let run =
+        |(c, at, part, slot): (usize, usize, &mut [WideNode], &mut WideNode)| *slot = fill(nodes, plans, c, at, part);
+    if parallel {
+        use rayon::prelude::*;
+        jobs.into_par_iter().flatten().for_each(run);
+    } else {
+        jobs.into_iter().flatten().for_each(run);
+    }
+    w
 }
