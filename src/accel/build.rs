@@ -92,8 +92,10 @@ impl Box4 {
         }
         d.x * d.y + d.y * d.z + d.z * d.x
     }
-    /// [`Box4::half_area`] of a box known to be non-empty (the SAH sweep's
-    /// unions of occupied buckets): the same value without the test, the
+    /// [`Box4::half_area`] of a box known to be non-empty (a reference, a
+    /// node's bounds, the SAH sweep's unions of occupied buckets: the
+    /// builder's references all have `lo <= hi`): the same value without
+    /// the test, the
     /// three products in one SIMD multiply (then added in the same order).
     #[inline(always)]
     fn half_area_nonempty(&self) -> f32 {
@@ -321,7 +323,8 @@ fn build_rec<const MERGE: bool>(
         let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, tree);
         (base, lb, rb)
     };
-    tree.nodes[me] = node(&ext.bounds, second, axis as u32);
+    // The box was padded when the node was pushed.
+    tree.nodes[me].set_interior(second as u32, axis as u32);
     if !MERGE {
         return Below::NONE;
     }
@@ -421,8 +424,9 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
         return Split::Leaf;
     }
     if MERGE && n <= MAX_LEAF {
-        let sum: f32 = refs.iter().map(|r| Box4 { min: r.lo, max: r.hi }.half_area()).sum();
-        if sum >= EARLY_LEAF_RATIO * ext.bounds.half_area() {
+        // (References and the nodes over them are never empty boxes.)
+        let sum: f32 = refs.iter().map(|r| Box4 { min: r.lo, max: r.hi }.half_area_nonempty()).sum();
+        if sum >= EARLY_LEAF_RATIO * ext.bounds.half_area_nonempty() {
             return Split::Leaf;
         }
     }
@@ -453,7 +457,7 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
         _ => best_bucket_split::<BINS, 3>(refs, &binner, 0),
     };
     let Some((cost, axis, bin)) = best else { return fallback };
-    let area = ext.bounds.half_area();
+    let area = ext.bounds.half_area_nonempty();
     let split_cost = C_TRAV * area + C_TRI * cost;
     let leaf_cost = C_TRI * n as f32 * area;
     if n <= MAX_LEAF && leaf_cost <= split_cost {

@@ -147,6 +147,11 @@ impl Node {
     fn set_offset(&mut self, offset: u32) {
         self.lo.w = encode(offset);
     }
+    /// Makes the node interior: second child `offset`, split `axis`.
+    fn set_interior(&mut self, offset: u32, axis: u32) {
+        self.lo.w = encode(offset);
+        self.hi.w = encode(axis);
+    }
     /// Lower corner.
     #[cfg(test)]
     fn min(&self) -> Vec3 {

@@ -298,7 +298,7 @@ pub(super) fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usi
     let [a, b] = refs else { unreachable!("two references") };
     let (ba, bb) = (binner.bins::<8>(a.centroid()), binner.bins::<8>(b.centroid()));
     let axis = (0..3).find(|&k| ba[k] != bb[k])?;
-    let area = |r: &Ref| Box4 { min: r.lo, max: r.hi }.half_area();
+    let area = |r: &Ref| Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
     let (lo, hi) = if ba[axis] < bb[axis] { (a, b) } else { (b, a) };
     // The general sweep's `area × count` with counts of 1 (`x * 1.0 == x`).
     Some((area(lo) + area(hi), axis, ba[axis].min(bb[axis]) + 1))
