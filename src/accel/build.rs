@@ -7,7 +7,10 @@
 //! [`ONE_AXIS`] references) and evaluates the SAH at every bucket boundary;
 //! a SAH leaf-cost test
 //! decides when to stop (at most [`MAX_LEAF`] triangles per leaf). The
-//! bounds of both children are accumulated while partitioning.
+//! bounds of both children are accumulated while partitioning. For
+//! triangles, each node's plan for the wide collapse ([`super::wide`]) is
+//! made as soon as its children are, and the leaves write the leaf order of
+//! the input indices. The binning and the SAH sweeps are in [`bins`].
 //!
 //! Subtrees of at least [`PAR_SPLIT`] references are built with `rayon::join`
 //! (the right one into its own node vector, appended afterwards), and the
@@ -95,8 +98,8 @@ impl Box4 {
     /// [`Box4::half_area`] of a box known to be non-empty (a reference, a
     /// node's bounds, the SAH sweep's unions of occupied buckets: the
     /// builder's references all have `lo <= hi`): the same value without
-    /// the test, the
-    /// three products in one SIMD multiply (then added in the same order).
+    /// the test, the three products in one SIMD multiply (then added in
+    /// the same order).
     #[inline(always)]
     fn half_area_nonempty(&self) -> f32 {
         let d = self.max - self.min;
@@ -274,9 +277,10 @@ fn node(b: &Box4, offset: usize, meta: u32) -> Node {
 /// Builds the subtree over `refs` (which start at `first` in the global
 /// reference array and have extent `ext`), appending its nodes to `nodes`
 /// in depth-first order, and writes the input index of each leaf-ordered
-/// reference to `ids` (`refs.len()` of them). Interior offsets are indices into `nodes`. With
-/// `MERGE`, also writes the nodes' plans, each once its children's are
-/// made, and returns what the parent's plan needs of the subtree.
+/// reference to `ids` (`refs.len()` of them). Interior offsets are indices
+/// into `nodes`. With `MERGE`, also writes the nodes' plans, each once its
+/// children's are made, and returns what the parent's plan needs of the
+/// subtree.
 fn build_rec<const MERGE: bool>(
     refs: &mut [Ref],
     ids: &mut [u32],

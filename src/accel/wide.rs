@@ -151,7 +151,7 @@ fn area(n: &Node) -> f32 {
 /// The collapse's choices for one binary node, kept for the top-down pass:
 /// how to cover its subtree with at most `j + 1` children of a wide node.
 /// (The costs of those covers are needed only by its parent's plan, so they
-/// travel up the build's recursion in [`Below`] instead: 10 bytes per node
+/// travel up the build's recursion in [`Below`] instead: 16 bytes per node
 /// stay, not 52.)
 #[derive(Clone, Copy)]
 pub(crate) struct Plan {
@@ -170,6 +170,8 @@ pub(crate) struct Plan {
     /// collapse fill subtrees in parallel.
     inner: u32,
 }
+
+const _: () = assert!(std::mem::size_of::<Plan>() == 16);
 
 /// What the plan of a binary node's parent needs to know of its subtree.
 #[derive(Clone, Copy, Debug)]
@@ -376,8 +378,7 @@ fn fill(nodes: &[Node], plans: &[Plan], b: usize, base: usize, region: &mut [Wid
         rest = tail;
     }
     debug_assert!(rest.is_empty(), "the plans' counts of wide nodes add up");
-    let run =
-        |(c, at, part, slot): (usize, usize, &mut [WideNode], &mut WideNode)| *slot = fill(nodes, plans, c, at, part);
+    let run = |(c, at, part, slot): FillJob| *slot = fill(nodes, plans, c, at, part);
     if parallel {
         use rayon::prelude::*;
         jobs.into_par_iter().flatten().for_each(run);

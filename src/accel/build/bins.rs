@@ -61,7 +61,7 @@ impl Binner {
         i as usize & (NB - 1)
     }
     /// Predicate "bucket of `c` on `axis` is below `bin`" (`1 <= bin <=
-    /// last`) for [`partition`]: the same answer as comparing the bucket
+    /// last`) for [`super::partition`]: the same answer as comparing the bucket
     /// index (`(f as usize).min(last)`, with `f` finite since centroids and
     /// the scale of a split axis are), tested in SIMD on the float.
     pub(super) fn below(&self, axis: usize, bin: usize) -> impl Fn(Vec4) -> bool + '_ {
