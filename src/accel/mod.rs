@@ -151,6 +151,11 @@ impl Node {
     fn set_offset(&mut self, offset: u32) {
         self.lo.w = encode(offset);
     }
+    /// Makes the node interior: second child `offset`, split `axis`.
+    fn set_interior(&mut self, offset: u32, axis: u32) {
+        self.lo.w = encode(offset);
+        self.hi.w = encode(axis);
+    }
     /// Lower corner.
     #[cfg(test)]
     fn min(&self) -> Vec3 {
@@ -271,19 +276,20 @@ struct Leaves {
     positions: PageVec<f32>,
 }
 
-/// Collapses the binary `nodes` into the traversal tree and packs its leaves
+/// Collapses the binary `tree` (by its plans) into the traversal tree and packs its leaves
 /// (slots mapped to the caller's triangles by `prims`) into blocks written by
 /// `set`.
-fn pack<B: tri4::Block>(
-    nodes: &[Node],
+fn pack<B: tri4::Block + Send + Sync>(
+    tree: &build::Tree,
     prims: &[u32],
-    set: impl Fn(&mut B, usize, u32),
+    set: impl Fn(&mut B, usize, u32) + Sync,
 ) -> (PageVec<wide::WideNode>, Option<LeafRef>, PageVec<B>) {
-    let (mut wide, root) = wide::collapse(nodes);
+    let nodes = &tree.nodes;
+    let (mut wide, root) = wide::collapse(nodes, &tree.plans);
     // Leaf children point at their triangle block and lanes instead of the
     // first slot. A leaf opens at most one block, and a binary tree of n
     // nodes has (n + 1) / 2 leaves.
-    let mut packer = tri4::Packer::new(set, prims, nodes.len() / 2 + 1);
+    let mut packer = tri4::Packer::new(nodes.len() / 2 + 1);
     let root_leaf = root.map(|(first, count)| {
         let (block, mask) = packer.place(first, count as usize);
         LeafRef { block, mask }
@@ -296,7 +302,7 @@ fn pack<B: tri4::Block>(
             }
         }
     }
-    (wide, root_leaf, packer.finish())
+    (wide, root_leaf, packer.finish(prims, set))
 }
 
 impl Bvh {
@@ -312,10 +318,10 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let triangle = |i: usize| Some(triangles[i]);
-        let (nodes, prims, bounds) = build::build(triangles.len(), triangle);
-        let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::vertex_lanes(triangle));
+        let (tree, prims, bounds) = build::build(triangles.len(), triangle);
+        let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
-        Bvh::assemble(&nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
+        Bvh::assemble(&tree.nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
 
     /// Binned-SAH build over the indexed mesh `positions` / `indices`, with
@@ -337,19 +343,19 @@ impl Bvh {
             let t = indices[i];
             t.iter().all(|&k| (k as usize) < np).then(|| t.map(|k| positions[k as usize]))
         };
-        let (nodes, prims, bounds) = build::build(indices.len(), triangle);
+        let (tree, prims, bounds) = build::build(indices.len(), triangle);
         let packed = match layout {
             LeafLayout::Vertices => {
-                let (wide, root_leaf, blocks) = pack(&nodes, &prims, tri4::vertex_lanes(triangle));
+                let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
             LeafLayout::Indexed => {
-                let (wide, root_leaf, mut iblocks) = pack(&nodes, &prims, tri4::index_lanes(indices));
+                let (wide, root_leaf, mut iblocks) = pack(&tree, &prims, tri4::index_lanes(indices));
                 let positions = tri4::renumber_vertices(&mut iblocks, positions);
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }
         };
-        Bvh::assemble(&nodes, prims, bounds, packed, triangle)
+        Bvh::assemble(&tree.nodes, prims, bounds, packed, triangle)
     }
 
     /// The BVH from its built parts; `triangle` gives the vertices of an
@@ -680,6 +686,32 @@ impl Bvh {
     /// A measure of tree quality (lower is better) for comparing builders.
     pub fn sah_cost(&self) -> f32 {
         self.sah
+    }
+
+    /// A hash of the traversal tree's layout: every wide node, leaf block
+    /// (vertices and triangle indices) and the root leaf, bit for bit. Two
+    /// builds give the same value only when they produced the same arrays;
+    /// for checking that a builder change leaves the output unchanged.
+    #[doc(hidden)]
+    pub fn structure_hash(&self) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut word = |x: u32| h = (h ^ x as u64).wrapping_mul(0x100_0000_01b3);
+        for w in self.wide.iter() {
+            w.hash_words(&mut word);
+        }
+        for b in self.leaves.blocks.iter() {
+            b.v.iter().flatten().flat_map(|c| c.to_array()).for_each(|x| word(x.to_bits()));
+            b.prim.iter().for_each(|&p| word(p));
+        }
+        for b in self.leaves.iblocks.iter() {
+            b.vi.iter().flatten().chain(&b.prim).for_each(|&i| word(i));
+        }
+        self.leaves.positions.iter().for_each(|x| word(x.to_bits()));
+        if let Some(r) = self.root_leaf {
+            word(r.block);
+            word(r.mask);
+        }
+        h
     }
 
     /// Bytes held by the BVH: nodes and leaf blocks (which hold the

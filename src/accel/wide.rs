@@ -11,8 +11,9 @@
 //!
 //! The collapse chooses each node's children by a dynamic programme over the
 //! binary tree that minimises the total surface area of the wide nodes
-//! ([`plan`]); small coherent subtrees (at most four triangles) become
-//! single leaves.
+//! ([`Plan::interior`], which the builder runs as it finishes each node, in
+//! parallel and while the node is in cache); small coherent subtrees (at
+//! most four triangles) become single leaves.
 
 use super::pages::PageVec;
 use super::{Node, RayBoxes};
@@ -66,6 +67,17 @@ impl Default for WideNode {
 }
 
 impl WideNode {
+    /// Feeds every field, bit for bit, to `word` (see
+    /// [`super::Bvh::structure_hash`]).
+    pub(crate) fn hash_words(&self, word: &mut impl FnMut(u32)) {
+        for lanes in self.lo.iter().chain(&self.hi) {
+            lanes.iter().flat_map(|h| h.to_array()).for_each(|x| word(x.to_bits()));
+        }
+        self.index.iter().for_each(|&i| word(i));
+        self.count.iter().for_each(|&c| word(c as u32));
+        word(self.valid);
+    }
+
     /// Slab test of the children: a bit mask of the children the ray may
     /// enter within `(0, t_max)`, and their entry distances. Conservative in
     /// the same way as [`super::pair::PairNode::hits`].
@@ -136,73 +148,136 @@ fn area(n: &Node) -> f32 {
     d.x * d.y + d.y * d.z + d.z * d.x
 }
 
-/// The collapse's choices for one binary node: the least cost (total
-/// surface area of the wide nodes) of covering its subtree with at most
-/// `j + 1` children of a wide node, and how.
+/// The collapse's choices for one binary node, kept for the top-down pass:
+/// how to cover its subtree with at most `j + 1` children of a wide node.
+/// (The costs of those covers are needed only by its parent's plan, so they
+/// travel up the build's recursion in [`Below`] instead: 16 bytes per node
+/// stay, not 52.)
 #[derive(Clone, Copy)]
-struct Plan {
-    /// `cost[j]`: with at most `j + 1` children.
-    cost: [f32; WIDTH],
-    /// `take[j]`: `(0, 0)` when the node itself is the one child (a leaf, or
-    /// a wide node of its own), else the numbers of children given to its
-    /// left and right binary children.
-    take: [(u8, u8); WIDTH],
+pub(crate) struct Plan {
+    /// `take[j]`: 0 when the node itself is the one child (a leaf, or a wide
+    /// node of its own), else the numbers of children given to its left and
+    /// right binary children, packed as `left << 4 | right`.
+    take: [u8; WIDTH],
     /// How a wide node made from this one shares its `WIDTH` children
-    /// between its two binary children.
-    open: (u8, u8),
+    /// between its two binary children (packed as `take`).
+    open: u8,
+    /// The node's triangle count when it is a leaf of the wide tree (a
+    /// binary leaf, or a small coherent subtree, see [`MERGE_LEAF`]), else 0.
+    leaf: u8,
+    /// The number of wide nodes below the one made from this node (by
+    /// `open`): the size of its part of the wide array, which lets the
+    /// collapse fill subtrees in parallel.
+    inner: u32,
 }
 
-/// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with the
-/// leaves fixed): for every binary node, bottom-up, the least surface-area
-/// cost of covering its subtree with 1 to `WIDTH` children, where a child is
-/// a leaf (`is_leaf`) or a wide node whose children are chosen the same way.
-/// With the leaves fixed their cost is the same in every collapse, so the
-/// cost is the total area of the wide nodes: the expected number of node
-/// steps of a random ray. Unlike opening the largest child until a node is
-/// full, this avoids the many two-child wide nodes a greedy top-down collapse
-/// leaves near the leaves (on the 1M-triangle sphere 104 156 wide nodes, 46 574
-/// of them with two children, against 66 935 here: 70.3 -> 61.2 bytes per
-/// triangle, 1.5 % fewer closest-hit instructions per ray).
-fn plan(nodes: &[Node], is_leaf: &impl Fn(usize) -> bool) -> PageVec<Plan> {
-    let none = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: (0, 0) };
-    // 52 bytes per binary node: in huge pages when many (see `pages`).
-    let mut plans = PageVec::from_elem(none, nodes.len());
-    for i in (0..nodes.len()).rev() {
-        if is_leaf(i) {
-            continue;
+const _: () = assert!(std::mem::size_of::<Plan>() == 16);
+
+/// What the plan of a binary node's parent needs to know of its subtree.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Below {
+    /// Triangles below the node.
+    tris: u32,
+    /// Total area of the binary leaves below it.
+    leaf_area: f32,
+    /// `cost[j]`: the least cost (total surface area of the wide nodes) of
+    /// covering the subtree with at most `j + 1` children.
+    cost: [f32; WIDTH],
+    /// `wides[j]`: the number of wide nodes that cover makes.
+    wides: [u32; WIDTH],
+}
+
+impl Below {
+    /// Stands for the subtree of a tree built without plans.
+    pub(crate) const NONE: Below = Below { tris: 0, leaf_area: 0.0, cost: [0.0; WIDTH], wides: [0; WIDTH] };
+}
+
+/// `(left, right)` child counts packed into one byte (each at most `WIDTH`).
+#[inline(always)]
+fn pack2(l: u8, r: u8) -> u8 {
+    l << 4 | r
+}
+
+/// The two counts of [`pack2`].
+#[inline(always)]
+fn unpack2(t: u8) -> (u8, u8) {
+    (t >> 4, t & 15)
+}
+
+impl Plan {
+    /// A placeholder, overwritten once the node's subtree is built.
+    pub(crate) const NONE: Plan = Plan { take: [0; WIDTH], open: 0, leaf: 0, inner: 0 };
+
+    /// The plan of binary leaf `n` (of `1..=MAX_LEAF` triangles).
+    #[inline]
+    pub(crate) fn leaf(n: &Node) -> (Plan, Below) {
+        let tris = n.count() as u32;
+        (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area: area(n), ..Below::NONE })
+    }
+
+    /// Optimal collapse (the dynamic programme of Ylitie et al. 2017, with
+    /// the leaves fixed): the plan of interior binary node `n` from what its
+    /// children's plans left in `l` and `r` (made first: the builder calls
+    /// this in post order). The cost of a subtree is the least surface-area
+    /// cost of covering it with 1 to `WIDTH` children, where a child is a
+    /// leaf or a wide node whose children are chosen the same way. With the
+    /// leaves fixed their cost is the same in every collapse, so the cost is
+    /// the total area of the wide nodes: the expected number of node steps
+    /// of a random ray. Unlike opening the largest child until a node is
+    /// full, this avoids the many two-child wide nodes a greedy top-down
+    /// collapse leaves near the leaves (on the 1M-triangle sphere 104 156
+    /// wide nodes, 46 574 of them with two children, against 66 935 here:
+    /// 70.3 -> 61.2 bytes per triangle, 1.5 % fewer closest-hit
+    /// instructions per ray).
+    ///
+    /// A small, coherent subtree is one leaf (see [`MERGE_LEAF`]); its
+    /// triangles are contiguous slots starting at its leftmost leaf.
+    #[inline]
+    pub(crate) fn interior(n: &Node, l: &Below, r: &Below) -> (Plan, Below) {
+        let (tris, leaf_area) = (l.tris + r.tris, l.leaf_area + r.leaf_area);
+        if tris as usize <= MERGE_LEAF && leaf_area >= MERGE_AREA_RATIO * area(n) {
+            return (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area, ..Below::NONE });
         }
-        let (l, r) = (&plans[i + 1], &plans[nodes[i].offset() as usize]);
         // split[j]: least cost of giving `j + 1` children to the two sides.
         // (For each `j`, ascending left shares: the first least one wins.)
-        let mut split = [(f32::INFINITY, (0u8, 0u8)); WIDTH];
+        let mut split = [(f32::INFINITY, 0u8); WIDTH];
         for (kl, &cl) in l.cost.iter().enumerate().take(WIDTH - 1) {
             for (kr, &cr) in r.cost.iter().enumerate().take(WIDTH - 1 - kl) {
                 let c = cl + cr;
                 let sj = &mut split[(kl + kr + 1) & (WIDTH - 1)];
                 if c < sj.0 {
-                    *sj = (c, (kl as u8 + 1, kr as u8 + 1));
+                    *sj = (c, pack2(kl as u8 + 1, kr as u8 + 1));
                 }
             }
         }
-        let mut p = Plan { cost: [0.0; WIDTH], take: [(0, 0); WIDTH], open: split[WIDTH - 1].1 };
-        p.cost[0] = area(&nodes[i]) + split[WIDTH - 1].0;
+        // Wide nodes made by the cover that gives the packed counts `t` to
+        // the two sides (`t != 0`: each count at least 1, so `k - 1` below
+        // is in range; the mask only spares the bounds test).
+        let wides = |t: u8| {
+            let (kl, kr) = unpack2(t);
+            l.wides[(kl as usize + WIDTH - 1) & (WIDTH - 1)] + r.wides[(kr as usize + WIDTH - 1) & (WIDTH - 1)]
+        };
+        let open = split[WIDTH - 1].1;
+        let mut p = Plan { open, inner: wides(open), ..Plan::NONE };
+        let mut below = Below { tris, leaf_area, ..Below::NONE };
+        below.cost[0] = area(n) + split[WIDTH - 1].0;
+        below.wides[0] = 1 + p.inner;
         // With one more child allowed: the split if it is cheaper, else as before.
-        let (mut cost, mut take) = (p.cost[0], (0, 0));
+        let (mut cost, mut take, mut made) = (below.cost[0], 0, below.wides[0]);
         for (j, &(c, t)) in split.iter().enumerate().skip(1) {
             if c < cost {
-                (cost, take) = (c, t);
+                (cost, take, made) = (c, t, wides(t));
             }
-            (p.cost[j], p.take[j]) = (cost, take);
+            (below.cost[j], p.take[j], below.wides[j]) = (cost, take, made);
         }
-        plans[i] = p;
+        (p, below)
     }
-    plans
 }
 
 /// Appends to `kids` the (at most `k`) children that cover binary node `n`
 /// by its plan.
 fn collect(nodes: &[Node], plans: &[Plan], n: usize, k: u8, kids: &mut [usize; WIDTH], len: &mut usize) {
-    match plans[n].take[k as usize - 1] {
+    match unpack2(plans[n].take[k as usize - 1]) {
         (0, _) => {
             kids[*len] = n;
             *len += 1;
@@ -214,83 +289,101 @@ fn collect(nodes: &[Node], plans: &[Plan], n: usize, k: u8, kids: &mut [usize; W
     }
 }
 
-/// Collapses the depth-first binary layout into wide nodes. Leaf children
+/// Collapses the depth-first binary layout into wide nodes by the nodes'
+/// `plans` (in the same order, see [`Plan::interior`]). Leaf children
 /// get `index` = the binary leaf's offset (first triangle) and their count;
 /// returns the nodes and, when the whole tree is a single leaf, that leaf as
 /// `(offset, count)`. The nodes are in huge pages when many
 /// ([`super::pages`]).
-pub(crate) fn collapse(nodes: &[Node]) -> (PageVec<WideNode>, Option<(u32, u32)>) {
+pub(crate) fn collapse(nodes: &[Node], plans: &[Plan]) -> (PageVec<WideNode>, Option<(u32, u32)>) {
     if nodes.is_empty() {
         return (PageVec::with_capacity(0), None);
     }
-    // Triangles below each node (children come after their parent).
-    let mut below = vec![0u32; nodes.len()];
-    let mut leaf_area = vec![0f32; nodes.len()];
-    for i in (0..nodes.len()).rev() {
-        let n = &nodes[i];
-        if n.count() > 0 {
-            below[i] = n.count() as u32;
-            leaf_area[i] = area(n);
-        } else {
-            let o = n.offset() as usize;
-            below[i] = below[i + 1] + below[o];
-            leaf_area[i] = leaf_area[i + 1] + leaf_area[o];
-        }
-    }
-    // A small, coherent subtree is one leaf (see MERGE_LEAF); its triangles
-    // are contiguous slots starting at its leftmost leaf.
-    let is_leaf = |c: usize| {
-        nodes[c].count() > 0 || (below[c] as usize <= MERGE_LEAF && leaf_area[c] >= MERGE_AREA_RATIO * area(&nodes[c]))
-    };
+    debug_assert_eq!(nodes.len(), plans.len());
     let as_leaf = |c: usize| {
-        is_leaf(c).then(|| {
+        (plans[c].leaf > 0).then(|| {
             let mut f = c;
             while nodes[f].count() == 0 {
                 f += 1;
             }
-            (nodes[f].offset(), below[c])
+            (nodes[f].offset(), plans[c].leaf as u32)
         })
     };
     if let Some(leaf) = as_leaf(0) {
         return (PageVec::with_capacity(0), Some(leaf));
     }
-    let plans = plan(nodes, &is_leaf);
-    // Every wide node replaces at least one of the (n - 1) / 2 binary
-    // interior nodes: an upper bound, given back below.
-    let mut wide = PageVec::with_capacity(nodes.len() / 2 + 1);
-    wide.push(WideNode::default());
-    // (binary interior node, wide slot to fill)
-    let mut stack = vec![(0usize, 0usize)];
-    while let Some((b, slot)) = stack.pop() {
-        let n = &nodes[b];
-        let (mut kids, mut len) = ([0usize; WIDTH], 0);
-        let (kl, kr) = plans[b].open;
-        collect(nodes, &plans, b + 1, kl, &mut kids, &mut len);
-        collect(nodes, &plans, n.offset() as usize, kr, &mut kids, &mut len);
-        let kids = &kids[..len];
-        let mut w = WideNode::default();
-        let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
-        for (k, &c) in kids.iter().enumerate() {
-            let cn = &nodes[c];
-            for a in 0..3 {
-                lo[a][k] = cn.lo[a];
-                hi[a][k] = cn.hi[a];
-            }
-            w.valid |= 1 << k;
-            if let Some((first, count)) = as_leaf(c) {
-                w.index[k] = first;
-                w.count[k] = count as u8;
-            } else {
-                w.index[k] = wide.len() as u32;
-                wide.push(WideNode::default());
-                stack.push((c, w.index[k] as usize));
-            }
-        }
-        let halves = |v: [f32; WIDTH]| [Vec4::new(v[0], v[1], v[2], v[3]), Vec4::new(v[4], v[5], v[6], v[7])];
-        w.lo = lo.map(halves);
-        w.hi = hi.map(halves);
-        wide[slot] = w;
-    }
-    wide.shrink_to_fit();
+    // Node 0 is the root's; `fill` writes the others, each once.
+    let mut wide = PageVec::par_fill(1 + plans[0].inner as usize, WideNode::default(), |_, _| {});
+    let (root, below) = wide.split_at_mut(1);
+    root[0] = fill(nodes, plans, 0, 1, below);
     (wide, None)
+}
+
+/// One child's part of [`fill`]: the binary node, the index of its first
+/// descendant, the slots of its descendants, and its own slot.
+type FillJob<'a> = (usize, usize, &'a mut [WideNode], &'a mut WideNode);
+
+/// Wide subtrees at least this large are filled in parallel.
+const PAR_FILL: usize = 256;
+
+/// The wide node made from binary interior node `b`, whose wide children
+/// and their subtrees are written to `region` (`plans[b].inner` nodes,
+/// starting at index `base` of the wide array), in the order of a
+/// depth-first pass that numbers a node's children together and then
+/// visits them last first: the children, then the last one's subtree, …,
+/// then the first one's.
+fn fill(nodes: &[Node], plans: &[Plan], b: usize, base: usize, region: &mut [WideNode]) -> WideNode {
+    let n = &nodes[b];
+    let (mut kids, mut len) = ([0usize; WIDTH], 0);
+    let (kl, kr) = unpack2(plans[b].open);
+    collect(nodes, plans, b + 1, kl, &mut kids, &mut len);
+    collect(nodes, plans, n.offset() as usize, kr, &mut kids, &mut len);
+    let kids = &kids[..len];
+    let mut w = WideNode::default();
+    let (mut lo, mut hi) = ([[0.0f32; WIDTH]; 3], [[0.0f32; WIDTH]; 3]);
+    // The interior children, in order; they take the first slots of `region`.
+    let (mut inner, mut m) = ([0usize; WIDTH], 0);
+    for (k, &c) in kids.iter().enumerate() {
+        let cn = &nodes[c];
+        for a in 0..3 {
+            lo[a][k] = cn.lo[a];
+            hi[a][k] = cn.hi[a];
+        }
+        w.valid |= 1 << k;
+        if plans[c].leaf > 0 {
+            // Its triangles are contiguous slots from its leftmost leaf.
+            let mut f = c;
+            while nodes[f].count() == 0 {
+                f += 1;
+            }
+            (w.index[k], w.count[k]) = (nodes[f].offset(), plans[c].leaf);
+        } else {
+            w.index[k] = (base + m) as u32;
+            inner[m] = c;
+            m += 1;
+        }
+    }
+    let halves = |v: [f32; WIDTH]| [Vec4::new(v[0], v[1], v[2], v[3]), Vec4::new(v[4], v[5], v[6], v[7])];
+    w.lo = lo.map(halves);
+    w.hi = hi.map(halves);
+    // Each interior child's subtree, last child first.
+    let parallel = region.len() >= PAR_FILL;
+    let (slots, mut rest) = region.split_at_mut(m);
+    let mut rest_base = base + m;
+    let mut jobs: [Option<FillJob>; WIDTH] = Default::default();
+    for (job, (&c, slot)) in jobs.iter_mut().zip(inner[..m].iter().zip(slots.iter_mut()).rev()) {
+        let (part, tail) = std::mem::take(&mut rest).split_at_mut(plans[c].inner as usize);
+        *job = Some((c, rest_base, part, slot));
+        rest_base += plans[c].inner as usize;
+        rest = tail;
+    }
+    debug_assert!(rest.is_empty(), "the plans' counts of wide nodes add up");
+    let run = |(c, at, part, slot): FillJob| *slot = fill(nodes, plans, c, at, part);
+    if parallel {
+        use rayon::prelude::*;
+        jobs.into_par_iter().flatten().for_each(run);
+    } else {
+        jobs.into_iter().flatten().for_each(run);
+    }
+    w
 }
