@@ -300,23 +300,27 @@ pub(crate) fn collapse(nodes: &[Node], plans: &[Plan]) -> (PageVec<WideNode>, Op
         return (PageVec::with_capacity(0), None);
     }
     debug_assert_eq!(nodes.len(), plans.len());
-    let as_leaf = |c: usize| {
-        (plans[c].leaf > 0).then(|| {
-            let mut f = c;
-            while nodes[f].count() == 0 {
-                f += 1;
-            }
-            (nodes[f].offset(), plans[c].leaf as u32)
-        })
-    };
-    if let Some(leaf) = as_leaf(0) {
-        return (PageVec::with_capacity(0), Some(leaf));
+    if let Some((first, count)) = as_leaf(nodes, plans, 0) {
+        return (PageVec::with_capacity(0), Some((first, count as u32)));
     }
     // Node 0 is the root's; `fill` writes the others, each once.
     let mut wide = PageVec::par_fill(1 + plans[0].inner as usize, WideNode::default(), |_, _| {});
     let (root, below) = wide.split_at_mut(1);
     root[0] = fill(nodes, plans, 0, 1, below);
     (wide, None)
+}
+
+/// `(first slot, triangle count)` when binary node `c` is a leaf of the wide
+/// tree (its plan's `leaf` count is set): its triangles are contiguous slots from its
+/// leftmost binary leaf.
+fn as_leaf(nodes: &[Node], plans: &[Plan], c: usize) -> Option<(u32, u8)> {
+    (plans[c].leaf > 0).then(|| {
+        let mut f = c;
+        while nodes[f].count() == 0 {
+            f += 1;
+        }
+        (nodes[f].offset(), plans[c].leaf)
+    })
 }
 
 /// One child's part of [`fill`]: the binary node, the index of its first
@@ -350,13 +354,8 @@ fn fill(nodes: &[Node], plans: &[Plan], b: usize, base: usize, region: &mut [Wid
             hi[a][k] = cn.hi[a];
         }
         w.valid |= 1 << k;
-        if plans[c].leaf > 0 {
-            // Its triangles are contiguous slots from its leftmost leaf.
-            let mut f = c;
-            while nodes[f].count() == 0 {
-                f += 1;
-            }
-            (w.index[k], w.count[k]) = (nodes[f].offset(), plans[c].leaf);
+        if let Some(leaf) = as_leaf(nodes, plans, c) {
+            (w.index[k], w.count[k]) = leaf;
         } else {
             w.index[k] = (base + m) as u32;
             inner[m] = c;

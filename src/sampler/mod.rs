@@ -25,18 +25,16 @@ const SOBOL_SETS: u32 = sobol_burley::NUM_DIMENSION_SETS_4D;
 const TABLE_SETS: u32 = 32;
 
 /// Unscrambled Sobol points of the first [`TABLE_SETS`] sets by nibble of
-/// the (bit-reversed, 16-bit) sample index: `t[set][k][n]` is the point of
+/// the (bit-reversed, 16-bit) sample index, two neighbouring sets side by
+/// side: `pairs[set][k][n]` holds the points of sets `set` and `set + 1` of
 /// the index whose only non-zero nibble is `n` at nibble `k`. Sobol points
 /// are XOR-linear in the index bits, so a point is the XOR of four entries:
 /// four loads instead of a data-dependent loop over the index bits, whose
-/// branch the processor cannot predict (32 KiB, built once).
-///
-/// `pairs[set][k][n]` holds the entries of sets `set` and `set + 1` side by
-/// side, so [`SampleStream::set_8d`] gets both sets' points with four
-/// 32-byte loads instead of eight 16-byte ones (another 62 KiB, of which a
-/// path tracer touches the few sets of its first bounces).
+/// branch the processor cannot predict; and [`SampleStream::set_8d`] gets
+/// both of a bounce's sets with four 32-byte loads (62 KiB, built once, of
+/// which a path tracer touches the few sets of its camera and first
+/// bounces).
 struct SobolTable {
-    t: Box<[[[sobol_burley::parts::Int4; 16]; 4]; TABLE_SETS as usize]>,
     pairs: Box<[[[[u32; 8]; 16]; 4]; TABLE_SETS as usize - 1]>,
 }
 
@@ -44,30 +42,29 @@ impl SobolTable {
     fn get() -> &'static SobolTable {
         static TABLE: std::sync::OnceLock<SobolTable> = std::sync::OnceLock::new();
         TABLE.get_or_init(|| {
-            let point =
-                |set: u32, k: usize, n: usize| sobol_burley::parts::sobol_int4_rev((n as u32) << (16 + 4 * k), set);
-            let t = Box::new(std::array::from_fn(|set| {
-                std::array::from_fn(|k| std::array::from_fn(|n| point(set as u32, k, n)))
-            }));
+            let point = |set: usize, k: usize, n: usize| -> [u32; 4] {
+                sobol_burley::parts::sobol_int4_rev((n as u32) << (16 + 4 * k), set as u32).into()
+            };
             let pairs = Box::new(std::array::from_fn(|set| {
                 std::array::from_fn(|k| {
                     std::array::from_fn(|n| {
-                        let (a, b): ([u32; 4], [u32; 4]) =
-                            (point(set as u32, k, n).into(), point(set as u32 + 1, k, n).into());
+                        let (a, b) = (point(set, k, n), point(set + 1, k, n));
                         [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]]
                     })
                 })
             }));
-            SobolTable { t, pairs }
+            SobolTable { pairs }
         })
     }
 
-    /// `sobol_burley::parts::sobol_int4_rev(rev_index, set)` for `set < TABLE_SETS`.
+    /// `sobol_burley::parts::sobol_int4_rev(rev_index, set)` for `set <
+    /// TABLE_SETS`: the first half of the pair that starts at `set`, or for
+    /// the last set the second half of the pair before it.
     #[inline(always)]
     fn point(&self, rev_index: u32, set: u32) -> sobol_burley::parts::Int4 {
-        let t = &self.t[set as usize];
-        let nib = |k: usize| t[k][((rev_index >> (16 + 4 * k)) & 15) as usize];
-        (nib(0) ^ nib(1)) ^ (nib(2) ^ nib(3))
+        let (start, half) = if set + 1 < TABLE_SETS { (set, 0) } else { (set - 1, 4) };
+        let p = self.point_pair(rev_index, start);
+        [p[half], p[half + 1], p[half + 2], p[half + 3]].into()
     }
 
     /// [`SobolTable::point`] of sets `set` and `set + 1` (`set + 1 <
