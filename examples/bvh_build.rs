@@ -13,7 +13,9 @@
 //! The argument is the number of builds (0 builds nothing: subtract that
 //! run's instructions to get the build's own). `--checksum` traces 20 000
 //! rays into the last tree and prints a hash of every closest hit, which
-//! stays the same when a change leaves the tree unchanged, and a hash of the
+//! stays the same when a change leaves the tree unchanged (`--hits` prints
+//! only that, so that callgrind's count of the run, less that of a run
+//! without it, is the cost of the 20 000 queries), and a hash of the
 //! traversal tree's arrays (`Bvh::structure_hash`), which stays the same only
 //! when they are unchanged bit for bit. `--shuffle` builds
 //! over the triangles in a random order instead of the mesh's. `--scene FILE`
@@ -84,7 +86,7 @@ fn main() {
         None => 1,
         Some(Ok(n)) => n,
         Some(Err(_)) => {
-            eprintln!("usage: bvh_build [BUILDS] [--checksum] [--shuffle]");
+            eprintln!("usage: bvh_build [BUILDS] [--checksum | --hits] [--shuffle]");
             std::process::exit(2);
         }
     };
@@ -122,5 +124,7 @@ fn main() {
     }
     if let (true, Some(bvh)) = (args.iter().any(|a| a == "--checksum"), &last) {
         println!("closest-hit checksum {:016x}, structure hash {:016x}", checksum(bvh), bvh.structure_hash());
+    } else if let (true, Some(bvh)) = (args.iter().any(|a| a == "--hits"), &last) {
+        println!("closest-hit checksum {:016x}", checksum(bvh));
     }
 }

@@ -138,14 +138,24 @@ impl Ref {
     fn id(&self) -> u32 {
         decode(self.lo.w)
     }
-    /// Box centre, computed without overflow for huge coordinates.
+    /// Twice the box centre, `lo + hi`: the builder bins and partitions on
+    /// it and on the bounds of it ([`Extent::cbounds`]). Halving is exact
+    /// in floats (but for subnormal results), so the buckets
+    /// ([`bins::Binner`], whose scale is then half as large) and the
+    /// orders are those of the centre `0.5 lo + 0.5 hi` bit for bit,
+    /// with one addition instead of two multiplies and an addition per
+    /// reference and level. Coordinates beyond `f32::MAX / 2` overflow to
+    /// infinity: that reference then goes to the last bucket (or, on an
+    /// axis whose doubled extent overflows, the axis is not split on),
+    /// which changes the tree's quality, never its validity.
     #[inline(always)]
     fn centroid(&self) -> Vec4 {
-        0.5 * self.lo + 0.5 * self.hi
+        self.lo + self.hi
     }
 }
 
-/// Bounds of a set of references and of their centroids.
+/// Bounds of a set of references and of their doubled centroids
+/// ([`Ref::centroid`]).
 #[derive(Clone, Copy, Debug)]
 struct Extent {
     bounds: Box4,

@@ -50,7 +50,7 @@ impl Binner {
         let (lo, hi): (&[f32; 4], &[f32; 4]) = (r.lo.as_ref(), r.hi.as_ref());
         let (o, s): (&[f32; 4], &[f32; 4]) = (self.origin.as_ref(), self.scale.as_ref());
         let k = axis & 3;
-        let c = 0.5 * lo[k] + 0.5 * hi[k];
+        let c = lo[k] + hi[k];
         let f = ((c - o[k]) * s[k]).max(0.0).min((NB - 1) as f32);
         // SAFETY: `f` is in `[0, NB - 1]`: `f32::max` returns its other
         // operand for NaN, so `f` is never NaN, and the clamp bounds it; its
