@@ -4,7 +4,8 @@
 //! partitioned in place. Each node bins the reference centroids into [`BINS`]
 //! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
 //! axes (only the axis of the largest centroid extent for nodes of at least
-//! [`ONE_AXIS`] references) and evaluates the SAH at every bucket boundary;
+//! [`ONE_AXIS`] references, or elongated along it, see [`ELONGATED`]) and
+//! evaluates the SAH at every bucket boundary;
 //! a SAH leaf-cost test
 //! decides when to stop (at most [`MAX_LEAF`] triangles per leaf). The
 //! bounds of both children are accumulated while partitioning. For
@@ -43,6 +44,14 @@ const BINS: usize = 32;
 /// largest centroid extent only (a third of the bucket updates; the split
 /// there is almost always on that axis anyway).
 const ONE_AXIS: usize = 1024;
+/// Nodes binned with [`BINS`] buckets whose centroids extend at least this
+/// many times further along one axis than along the others are binned on
+/// that axis only (see [`elongated`]). Measured (callgrind,
+/// `examples/bvh_build.rs`): sphere build -3.9 % instructions, closest-hit
+/// instructions per ray +0.1 %, SAH 87.77 -> 87.89; `veach-bidir` SAH
+/// 21.85 -> 21.79, render instructions -0.2 % with the same image; the
+/// Cornell box's tree unchanged. (2.0 saved 1.5 %.)
+const ELONGATED: f32 = 1.5;
 /// SAH cost of visiting a node, relative to one triangle test.
 const C_TRAV: f32 = 1.5;
 /// SAH cost of one triangle test.
@@ -467,7 +476,7 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
         _ if n == 2 => best_pair_split(refs, &binner),
         8 => best_bucket_split::<8, 3>(refs, &binner, 0),
         16 => best_bucket_split::<16, 3>(refs, &binner, 0),
-        _ if n >= ONE_AXIS => best_bucket_split::<BINS, 1>(refs, &binner, largest),
+        _ if n >= ONE_AXIS || elongated(cext, largest) => best_bucket_split::<BINS, 1>(refs, &binner, largest),
         _ => best_bucket_split::<BINS, 3>(refs, &binner, 0),
     };
     let Some((cost, axis, bin)) = best else { return fallback };
@@ -479,6 +488,15 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
     } else {
         Split::Sah { axis, bin, nb }
     }
+}
+
+/// Whether a node whose centroids extend `cext` (largest on axis
+/// `largest`) is binned on that axis alone whatever its size: when that
+/// extent is at least [`ELONGATED`] times each other one.
+#[inline(always)]
+fn elongated(cext: Vec4, largest: usize) -> bool {
+    let others = cext[(largest + 1) % 3].max(cext[(largest + 2) % 3]);
+    cext[largest] >= ELONGATED * others
 }
 
 /// In-place partition (Hoare) by a predicate on the centroid; returns the
