@@ -514,43 +514,98 @@ fn elongated(cext: Vec4, largest: usize) -> bool {
 /// of both sides, accumulated while partitioning so the children need no
 /// extra pass. Deterministic.
 fn partition(refs: &mut [Ref], pred: impl Fn(Vec4) -> bool) -> (usize, Extent, Extent) {
+    // The unscanned middle is the slice `rest`, narrowed from both ends by
+    // `split_first_mut` / `split_last_mut`: its emptiness test is the only
+    // bounds test (indexing `refs[i]` and `refs[j - 1]` added one per
+    // reference), and the two misplaced references are swapped from the
+    // registers their centroids were computed from (`slice::swap` went
+    // through the stack).
     let (mut left, mut right) = (Extent::EMPTY, Extent::EMPTY);
-    let (mut i, mut j) = (0, refs.len());
+    let mut below = 0;
+    let mut rest = refs;
     loop {
-        // refs[i] goes right once the scan stops (ci its centroid).
-        let mut ci = Vec4::ZERO;
-        while i < j {
-            ci = refs[i].centroid();
-            if !pred(ci) {
-                break;
+        // The first reference from the front that goes right, `ci` its centroid.
+        let (front, ci, inner) = loop {
+            let Some((r, tail)) = std::mem::take(&mut rest).split_first_mut() else {
+                return (below, left, right);
+            };
+            let c = r.centroid();
+            if !pred(c) {
+                break (r, c, tail);
             }
-            left.add_with(&refs[i], ci);
-            i += 1;
-        }
-        let mut cj = Vec4::ZERO;
-        while i < j {
-            cj = refs[j - 1].centroid();
-            if pred(cj) {
-                break;
+            left.add_with(r, c);
+            below += 1;
+            rest = tail;
+        };
+        // The first reference from the back that goes left.
+        rest = inner;
+        let (back, cj) = loop {
+            let Some((r, head)) = std::mem::take(&mut rest).split_last_mut() else {
+                // Everything after `front` goes right, and so does it.
+                right.add_with(front, ci);
+                return (below, left, right);
+            };
+            let c = r.centroid();
+            if pred(c) {
+                rest = head;
+                break (r, c);
             }
-            right.add_with(&refs[j - 1], cj);
-            j -= 1;
-        }
-        if i >= j {
-            return (i, left, right);
-        }
-        // refs[i] goes right, refs[j - 1] goes left (distinct elements).
-        right.add_with(&refs[i], ci);
-        left.add_with(&refs[j - 1], cj);
-        refs.swap(i, j - 1);
-        i += 1;
-        j -= 1;
+            right.add_with(r, c);
+            rest = head;
+        };
+        let (a, b) = (*front, *back);
+        right.add_with(&a, ci);
+        left.add_with(&b, cj);
+        *front = b;
+        *back = a;
+        below += 1;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::tests::Rng;
+
+    /// Bit-exact comparison of two extents.
+    fn same(a: &Extent, b: &Extent) -> bool {
+        let bits = |e: &Extent| {
+            [e.bounds.min, e.bounds.max, e.cbounds.min, e.cbounds.max].map(|v| v.to_array().map(f32::to_bits))
+        };
+        bits(a) == bits(b)
+    }
+
+    /// The partition moves exactly the references satisfying the predicate
+    /// to the front, keeps the multiset of references, and returns each
+    /// side's extent as a separate pass computes it; for every length from
+    /// 0 to 40 and predicates true for none, some or all references.
+    #[test]
+    fn partition_splits_and_bounds_both_sides() {
+        let mut rng = Rng(0x005E_ED0F_9A27);
+        for n in 0..=40 {
+            for fraction in [0.0, 0.1, 0.5, 0.9, 1.0] {
+                let refs: Vec<Ref> = (0..n)
+                    .map(|i| {
+                        let p = Vec3::new(rng.range(-4.0, 4.0), rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+                        let q = p + Vec3::new(rng.f(), rng.f(), rng.f());
+                        Ref { lo: p.extend(encode(i)), hi: q.extend(0.0) }
+                    })
+                    .collect();
+                // Doubled centroid x below the threshold goes left.
+                let threshold = -8.0 + 16.0 * fraction + 1.0;
+                let pred = |c: Vec4| c.x < threshold;
+                let mut out = refs.clone();
+                let (mid, l, r) = partition(&mut out, pred);
+                assert!(out[..mid].iter().all(|r| pred(r.centroid())), "n {n}");
+                assert!(out[mid..].iter().all(|r| !pred(r.centroid())), "n {n}");
+                assert_eq!(mid, refs.iter().filter(|r| pred(r.centroid())).count());
+                let mut ids: Vec<u32> = out.iter().map(Ref::id).collect();
+                ids.sort_unstable();
+                assert_eq!(ids, (0..n).collect::<Vec<_>>());
+                assert!(same(&l, &extent(&out[..mid])) && same(&r, &extent(&out[mid..])), "n {n}");
+            }
+        }
+    }
 
     /// The branch-free test agrees with nine `is_finite` tests on every
     /// kind of float, in every one of the nine places.
