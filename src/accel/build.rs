@@ -208,6 +208,9 @@ pub(super) struct Tree {
     pub nodes: PageVec<Node>,
     /// `plans[i]`: the plan of `nodes[i]` (see [`Plan::interior`]).
     pub plans: PageVec<Plan>,
+    /// SAH cost of the tree (see [`super::Bvh::sah_cost`]), summed as the
+    /// build makes the nodes (`MERGE` only; else 0).
+    pub sah: f32,
 }
 
 impl Tree {
@@ -215,7 +218,11 @@ impl Tree {
     /// (typical SAH trees with small leaves have about `refs` nodes).
     fn for_refs<const MERGE: bool>(refs: usize) -> Tree {
         let cap = refs + refs / 4;
-        Tree { nodes: PageVec::with_capacity(cap), plans: PageVec::with_capacity(if MERGE { cap } else { 0 }) }
+        Tree {
+            nodes: PageVec::with_capacity(cap),
+            plans: PageVec::with_capacity(if MERGE { cap } else { 0 }),
+            sah: 0.0,
+        }
     }
     /// Appends node `n` (and with `MERGE` a placeholder plan).
     #[inline(always)]
@@ -286,7 +293,8 @@ fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aab
     // references are in cache).
     let mut prims = vec![0; refs.len()];
     // Not shrunk: every caller converts the nodes and drops them.
-    build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut tree);
+    let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut tree);
+    tree.sah = (sah / node_area(&tree.nodes[0]).max(f64::MIN_POSITIVE)) as f32;
     (tree, prims, ext.bounds.aabb())
 }
 
@@ -317,7 +325,7 @@ fn build_rec<const MERGE: bool>(
     depth: usize,
     ext: Extent,
     tree: &mut Tree,
-) -> Below {
+) -> (Below, f64) {
     let n = refs.len();
     let me = tree.nodes.len();
     tree.push::<MERGE>(node(&ext.bounds, first, (n as u32) << 2));
@@ -327,11 +335,11 @@ fn build_rec<const MERGE: bool>(
                 *id = r.id();
             }
             if !MERGE {
-                return Below::NONE;
+                return (Below::NONE, 0.0);
             }
             let (plan, below) = Plan::leaf(&tree.nodes[me]);
             tree.plans[me] = plan;
-            return below;
+            return (below, C_TRI as f64 * n as f64 * node_area(&tree.nodes[me]));
         }
         Split::Sah { axis, bin, nb } => {
             let binner = Binner::new(&ext.cbounds, nb);
@@ -359,11 +367,18 @@ fn build_rec<const MERGE: bool>(
     // The box was padded when the node was pushed.
     tree.nodes[me].set_interior(second as u32, axis as u32);
     if !MERGE {
-        return Below::NONE;
+        return (Below::NONE, 0.0);
     }
-    let (plan, below) = Plan::interior(&tree.nodes[me], &lb, &rb);
+    let (plan, below) = Plan::interior(&tree.nodes[me], &lb.0, &rb.0);
     tree.plans[me] = plan;
-    below
+    (below, C_TRAV as f64 * node_area(&tree.nodes[me]) + lb.1 + rb.1)
+}
+
+/// Half the surface area of a node's (padded) box, the area of the SAH
+/// costs [`Tree::sah`] sums.
+#[inline(always)]
+fn node_area(n: &Node) -> f64 {
+    Box4 { min: n.lo, max: n.hi }.half_area() as f64
 }
 
 /// Builds the two subtrees of a node in parallel (`rayon::join`); returns
@@ -379,7 +394,7 @@ fn build_children_par<const MERGE: bool>(
     depth: usize,
     (lext, rext): (Extent, Extent),
     tree: &mut Tree,
-) -> (usize, Below, Below) {
+) -> (usize, (Below, f64), (Below, f64)) {
     let mid = left.len();
     // `.0`: the end of the left subtree once it is built.
     let shared = Mutex::new((None, tree));
@@ -430,7 +445,9 @@ fn extent(refs: &[Ref]) -> Extent {
     }
 }
 
-/// SAH cost of a depth-first binary tree (see [`super::Bvh::sah_cost`]).
+/// SAH cost of a depth-first binary tree (see [`super::Bvh::sah_cost`]),
+/// by one pass over the nodes: the check of [`Tree::sah`].
+#[cfg(test)]
 pub(super) fn sah_cost(nodes: &[Node]) -> f32 {
     let Some(root) = nodes.first() else { return 0.0 };
     let area = |n: &Node| Box4 { min: n.lo, max: n.hi }.half_area() as f64;

@@ -321,7 +321,7 @@ impl Bvh {
         let (tree, prims, bounds) = build::build(triangles.len(), triangle);
         let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
-        Bvh::assemble(&tree.nodes, prims, bounds, (wide, root_leaf, leaves), triangle)
+        Bvh::assemble(&tree, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
 
     /// Binned-SAH build over the indexed mesh `positions` / `indices`, with
@@ -355,13 +355,13 @@ impl Bvh {
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }
         };
-        Bvh::assemble(&tree.nodes, prims, bounds, packed, triangle)
+        Bvh::assemble(&tree, prims, bounds, packed, triangle)
     }
 
     /// The BVH from its built parts; `triangle` gives the vertices of an
     /// input triangle (for the structural tests' copy).
     fn assemble(
-        nodes: &[Node],
+        tree: &build::Tree,
         prims: Vec<u32>,
         bounds: Aabb,
         (wide, root_leaf, leaves): (PageVec<wide::WideNode>, Option<LeafRef>, Leaves),
@@ -371,6 +371,7 @@ impl Bvh {
         let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
         #[cfg(not(test))]
         let _ = triangle;
+        let nodes = &tree.nodes;
         // Indexed leaves are not prefetched (their vertices are gathered
         // from elsewhere).
         let prefetch = leaves.layout == LeafLayout::Vertices
@@ -378,7 +379,7 @@ impl Bvh {
                 + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
                 >= PREFETCH_BYTES;
         Bvh {
-            sah: build::sah_cost(nodes),
+            sah: tree.sah,
             binary_nodes: nodes.len(),
             #[cfg(test)]
             nodes: nodes.to_vec(),

@@ -276,7 +276,12 @@ fn build_is_deterministic_across_thread_counts() {
         let b = with(threads);
         assert_eq!(a.prims, b.prims);
         assert!(a.nodes == b.nodes, "nodes differ with {threads} threads");
+        assert_eq!(a.sah_cost().to_bits(), b.sah_cost().to_bits(), "SAH with {threads} threads");
     }
+    // The SAH summed up the recursion is the one-pass sum over the nodes,
+    // but for the order of the additions (f64 sums of f32 terms).
+    let one_pass = super::build::sah_cost(&a.nodes);
+    assert!((a.sah_cost() - one_pass).abs() <= 1e-6 * one_pass, "{} against {one_pass}", a.sah_cost());
     validate(&a, &tris);
 }
 
