@@ -211,6 +211,9 @@ pub(super) struct Tree {
     /// SAH cost of the tree (see [`super::Bvh::sah_cost`]), summed as the
     /// build makes the nodes (`MERGE` only; else 0).
     pub sah: f32,
+    /// The references' buffer, dead once the tree is built, for the caller
+    /// to [`PageVec::recycle`] (empty when there was none to give).
+    pub spare: PageVec<u8>,
 }
 
 impl Tree {
@@ -222,6 +225,7 @@ impl Tree {
             nodes: PageVec::with_capacity(cap),
             plans: PageVec::with_capacity(if MERGE { cap } else { 0 }),
             sah: 0.0,
+            spare: PageVec::default(),
         }
     }
     /// Appends node `n` (and with `MERGE` a placeholder plan).
@@ -237,8 +241,14 @@ impl Tree {
 /// Builds the tree over `n` triangles, `triangle(i)` giving the vertices of
 /// triangle `i` (`None`, like a non-finite vertex, skips it). Returns the
 /// nodes, the input index of each leaf-ordered triangle and the exact bounds
-/// of the valid triangles.
-pub(super) fn build(n: usize, triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync) -> (Tree, Vec<u32>, Aabb) {
+/// of the valid triangles. The references' mapping reserves at least
+/// `spare` bytes (address space only until written), so that
+/// [`Tree::spare`] can hold what the caller makes next.
+pub(super) fn build(
+    n: usize,
+    triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync,
+    spare: usize,
+) -> (Tree, Vec<u32>, Aabb) {
     let valid = |i: usize| triangle(i).filter(finite).map(|t| Ref::new(&t, i as u32));
     // Small inputs stay on the calling thread (waking the pool costs more).
     if n < PAR_SPLIT {
@@ -248,7 +258,13 @@ pub(super) fn build(n: usize, triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sy
     // pages when large, see `pages`); the rare invalid triangles leave a
     // marked reference, removed afterwards.
     let invalid = AtomicBool::new(false);
-    let mut refs = PageVec::par_fill(n, Ref::INVALID, |i, r| match valid(i) {
+    let room = n.max(spare.div_ceil(std::mem::size_of::<Ref>()));
+    let mut refs = PageVec::with_capacity(room);
+    if !refs.is_mapped() {
+        // (The larger reservation failed: the references alone.)
+        refs = PageVec::with_capacity(n);
+    }
+    let mut refs = refs.par_fill_in(n, Ref::INVALID, |i, r| match valid(i) {
         Some(v) => *r = v,
         None => invalid.store(true, Ordering::Relaxed),
     });
@@ -295,6 +311,7 @@ fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aab
     // Not shrunk: every caller converts the nodes and drops them.
     let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut tree);
     tree.sah = (sah / node_area(&tree.nodes[0]).max(f64::MIN_POSITIVE)) as f32;
+    tree.spare = refs.recycle(0);
     (tree, prims, ext.bounds.aabb())
 }
 

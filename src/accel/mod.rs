@@ -280,7 +280,7 @@ struct Leaves {
 /// (slots mapped to the caller's triangles by `prims`) into blocks written by
 /// `set`.
 fn pack<B: tri4::Block + Send + Sync>(
-    tree: &build::Tree,
+    tree: &mut build::Tree,
     prims: &[u32],
     set: impl Fn(&mut B, usize, u32) + Sync,
 ) -> (PageVec<wide::WideNode>, Option<LeafRef>, PageVec<B>) {
@@ -302,7 +302,15 @@ fn pack<B: tri4::Block + Send + Sync>(
             }
         }
     }
-    (wide, root_leaf, packer.finish(prims, set))
+    (wide, root_leaf, packer.finish(prims, set, std::mem::take(&mut tree.spare)))
+}
+
+/// Bytes the leaf blocks of `n` triangles can take at most (a leaf opens at
+/// most one block, and there are at most `n` leaves), reserved in the
+/// builder's reference mapping so the blocks reuse its faulted-in pages
+/// ([`pages::PageVec::recycle`]; only address space beyond what is written).
+fn block_room(n: usize) -> usize {
+    n.saturating_mul(std::mem::size_of::<tri4::TriBlock>().max(std::mem::size_of::<tri4::IndexBlock>()))
 }
 
 impl Bvh {
@@ -318,8 +326,8 @@ impl Bvh {
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let triangle = |i: usize| Some(triangles[i]);
-        let (tree, prims, bounds) = build::build(triangles.len(), triangle);
-        let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
+        let (mut tree, prims, bounds) = build::build(triangles.len(), triangle, block_room(triangles.len()));
+        let (wide, root_leaf, blocks) = pack(&mut tree, &prims, tri4::vertex_lanes(triangle));
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
         Bvh::assemble(&tree, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
@@ -343,14 +351,14 @@ impl Bvh {
             let t = indices[i];
             t.iter().all(|&k| (k as usize) < np).then(|| t.map(|k| positions[k as usize]))
         };
-        let (tree, prims, bounds) = build::build(indices.len(), triangle);
+        let (mut tree, prims, bounds) = build::build(indices.len(), triangle, block_room(indices.len()));
         let packed = match layout {
             LeafLayout::Vertices => {
-                let (wide, root_leaf, blocks) = pack(&tree, &prims, tri4::vertex_lanes(triangle));
+                let (wide, root_leaf, blocks) = pack(&mut tree, &prims, tri4::vertex_lanes(triangle));
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
             LeafLayout::Indexed => {
-                let (wide, root_leaf, mut iblocks) = pack(&tree, &prims, tri4::index_lanes(indices));
+                let (wide, root_leaf, mut iblocks) = pack(&mut tree, &prims, tri4::index_lanes(indices));
                 let positions = tri4::renumber_vertices(&mut iblocks, positions);
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }

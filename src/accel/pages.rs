@@ -88,9 +88,20 @@ impl<T: Copy> PageVec<T> {
     where
         T: Send + Sync,
     {
+        Self::with_capacity(n).par_fill_in(n, init, f)
+    }
+
+    /// [`PageVec::par_fill`] into this empty vector's buffer when it has
+    /// room for `n` (a [`PageVec::recycle`]d mapping, whose pages are
+    /// already faulted in), else into a fresh one.
+    pub(crate) fn par_fill_in(self, n: usize, init: T, f: impl Fn(usize, &mut T) + Sync) -> PageVec<T>
+    where
+        T: Send + Sync,
+    {
         use rayon::prelude::*;
         const CHUNK: usize = 4096;
-        let mut v = Self::with_capacity(n);
+        assert!(self.is_empty(), "par_fill_in on a vector with elements");
+        let mut v = if self.cap >= n { self } else { Self::with_capacity(n) };
         if v.cap < n {
             // A large vector without a mapping starts empty on the heap.
             for i in 0..n {
@@ -195,6 +206,28 @@ impl<T: Copy> PageVec<T> {
     #[cfg(not(target_os = "linux"))]
     fn map(_cap: usize) -> Option<PageVec<T>> {
         None
+    }
+
+    /// The buffer of this vector, emptied, as room for at least `cap`
+    /// elements of `U`, when it is a mapping large enough: the pages
+    /// already written stay mapped, so filling them again costs no page
+    /// faults and no kernel zeroing (the builder's references, dead once the
+    /// tree is built, become the leaf blocks). Otherwise this vector is
+    /// freed and a fresh one made ([`PageVec::with_capacity`]).
+    pub(crate) fn recycle<U: Copy>(self, cap: usize) -> PageVec<U> {
+        let fits = self.is_mapped()
+            && std::mem::size_of::<U>() != 0
+            && std::mem::align_of::<U>() <= 4096
+            && cap.checked_mul(std::mem::size_of::<U>()).is_some_and(|b| b <= self.mapped);
+        if !fits {
+            drop(self);
+            return PageVec::with_capacity(cap);
+        }
+        let me = std::mem::ManuallyDrop::new(self);
+        // The mapping's start is page aligned, so aligned for `U` (checked
+        // above); `len` 0 exposes none of the old bytes, and `mapped` moves
+        // with the pointer, so the mapping is unmapped once, by the new owner.
+        PageVec { ptr: me.ptr.cast::<U>(), len: 0, cap: me.mapped / std::mem::size_of::<U>(), mapped: me.mapped }
     }
 
     /// True when the elements are in their own huge-page-advised mapping.
@@ -337,6 +370,37 @@ mod tests {
         assert!(!a.is_mapped());
         assert!(a.len() == n && a.iter().enumerate().all(|(i, &x)| x == f(i)));
         NO_MAP.with(|m| m.set(false));
+    }
+
+    /// A recycled mapping is the same memory, with room for the new type,
+    /// and a parallel fill into it gives a fresh fill's contents; a mapping
+    /// too small, or a heap buffer, gives a fresh vector instead.
+    #[test]
+    fn recycled_mappings_are_reused_when_large_enough() {
+        let n = MIN_BYTES / 4 + 999;
+        let words = PageVec::par_fill(n, 0xFFFF_FFFFu32, |i, x| *x ^= i as u32);
+        #[cfg(target_os = "linux")]
+        {
+            assert!(words.is_mapped());
+            let at = words.as_ptr() as usize;
+            let m = n / 3;
+            let pairs: PageVec<[u64; 2]> = words.recycle(m);
+            assert!(pairs.is_mapped() && pairs.is_empty() && pairs.cap >= m);
+            assert_eq!(pairs.as_ptr() as usize, at);
+            let set = |i: usize, x: &mut [u64; 2]| x[1] = i as u64 * 3;
+            let filled = pairs.par_fill_in(m, [5, 0], set);
+            assert_eq!(filled.as_ptr() as usize, at, "filled in place");
+            assert!(filled.len() == m && filled.iter().enumerate().all(|(i, x)| *x == [5, i as u64 * 3]));
+            // Far more than the mapping holds: a fresh vector of that room.
+            let big: PageVec<[u64; 2]> = filled.recycle(8 * n);
+            assert!(big.is_empty() && big.cap >= 8 * n);
+        }
+        #[cfg(not(target_os = "linux"))]
+        drop(words);
+        let heap = PageVec::from_vec(vec![1u32, 2, 3]);
+        let again: PageVec<u64> = heap.recycle(2);
+        assert!(!again.is_mapped() && again.is_empty());
+        assert_eq!(&again.par_fill_in(2, 9, |i, x| *x += i as u64)[..], &[9, 10]);
     }
 
     #[test]

@@ -204,10 +204,16 @@ impl Packer {
     /// The blocks, their lanes written by `set` (lane `j` of a block gets
     /// `set(block, j, prims[slot])` for the slot placed there; unused lanes
     /// stay as in [`Block::EMPTY`]), in parallel: the vertex reads are most
-    /// of the packing's time.
-    pub fn finish<B: Block + Send + Sync>(self, prims: &[u32], set: impl Fn(&mut B, usize, u32) + Sync) -> PageVec<B> {
+    /// of the packing's time. Written into `room` when it is a mapping large
+    /// enough ([`PageVec::recycle`]), else into a fresh array.
+    pub fn finish<B: Block + Send + Sync>(
+        self,
+        prims: &[u32],
+        set: impl Fn(&mut B, usize, u32) + Sync,
+        room: PageVec<u8>,
+    ) -> PageVec<B> {
         let lanes = &self.lanes;
-        PageVec::par_fill(lanes.len(), B::EMPTY, |b, block| {
+        room.recycle(lanes.len()).par_fill_in(lanes.len(), B::EMPTY, |b, block| {
             for (j, &slot) in lanes[b].iter().enumerate() {
                 if slot != UNUSED {
                     set(block, j, prims[slot as usize]);
