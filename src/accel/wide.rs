@@ -153,7 +153,7 @@ fn area(n: &Node) -> f32 {
 /// (The costs of those covers are needed only by its parent's plan, so they
 /// travel up the build's recursion in [`Below`] instead: 16 bytes per node
 /// stay, not 52.)
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct Plan {
     /// `take[j]`: 0 when the node itself is the one child (a leaf, or a wide
     /// node of its own), else the numbers of children given to its left and
@@ -238,6 +238,41 @@ impl Plan {
         if tris as usize <= MERGE_LEAF && leaf_area >= MERGE_AREA_RATIO * area(n) {
             return (Plan { leaf: tris as u8, ..Plan::NONE }, Below { tris, leaf_area, ..Below::NONE });
         }
+        // (A leaf's `Below` is `NONE` but for `tris` and `leaf_area`: an
+        // interior one has made at least one wide node.)
+        if l.wides[0] == 0 && r.wides[0] == 0 {
+            return Self::over_two_leaves(area(n), tris, leaf_area);
+        }
+        Self::cover(area(n), l, r, tris, leaf_area)
+    }
+
+    /// [`Plan::interior`] of a node over two leaves, whose costs and wide
+    /// counts are all 0, without the dynamic programme: what it computes
+    /// from those zeros (checked against it in the tests). Every split then
+    /// costs 0, so the first one of each size wins (one child on the left);
+    /// the node's own cover costs its area, and any split beats it when
+    /// that area is positive. 43 % of the sphere's interior plans.
+    #[inline(always)]
+    fn over_two_leaves(a: f32, tris: u32, leaf_area: f32) -> (Plan, Below) {
+        let mut p = Plan { open: pack2(1, WIDTH as u8 - 1), inner: 0, ..Plan::NONE };
+        let mut below = Below { tris, leaf_area, ..Below::NONE };
+        // The general `area + split cost`, the split costing 0.
+        below.cost[0] = a + 0.0;
+        below.wides[0] = 1;
+        let split = 0.0 < below.cost[0];
+        for j in 1..WIDTH {
+            if split {
+                (below.cost[j], p.take[j], below.wides[j]) = (0.0, pack2(1, 1), 0);
+            } else {
+                (below.cost[j], p.take[j], below.wides[j]) = (below.cost[0], 0, 1);
+            }
+        }
+        (p, below)
+    }
+
+    /// The dynamic programme of [`Plan::interior`] for a node of area `a`.
+    #[inline(always)]
+    fn cover(a: f32, l: &Below, r: &Below, tris: u32, leaf_area: f32) -> (Plan, Below) {
         // split[j]: least cost of giving `j + 1` children to the two sides.
         // (For each `j`, ascending left shares: the first least one wins.)
         let mut split = [(f32::INFINITY, 0u8); WIDTH];
@@ -260,7 +295,7 @@ impl Plan {
         let open = split[WIDTH - 1].1;
         let mut p = Plan { open, inner: wides(open), ..Plan::NONE };
         let mut below = Below { tris, leaf_area, ..Below::NONE };
-        below.cost[0] = area(n) + split[WIDTH - 1].0;
+        below.cost[0] = a + split[WIDTH - 1].0;
         below.wides[0] = 1 + p.inner;
         // With one more child allowed: the split if it is cheaper, else as before.
         let (mut cost, mut take, mut made) = (below.cost[0], 0, below.wides[0]);
@@ -385,4 +420,28 @@ fn fill(nodes: &[Node], plans: &[Plan], b: usize, base: usize, region: &mut [Wid
         jobs.into_iter().flatten().for_each(run);
     }
     w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut for a node over two leaves gives what the dynamic
+    /// programme gives, bit for bit, for zero, tiny, ordinary and huge
+    /// areas (a zero area makes no split cheaper than the node itself).
+    #[test]
+    fn two_leaf_shortcut_matches_the_dynamic_programme() {
+        for a in [0.0, f32::MIN_POSITIVE, 1e-30, 0.5, 3.0, 1e30, f32::MAX] {
+            for (lt, rt) in [(1, 1), (3, 4), (8, 8)] {
+                let l = Below { tris: lt, leaf_area: 0.25 * a, ..Below::NONE };
+                let r = Below { tris: rt, leaf_area: 0.5 * a, ..Below::NONE };
+                let (tris, leaf_area) = (lt + rt, l.leaf_area + r.leaf_area);
+                let fast = Plan::over_two_leaves(a, tris, leaf_area);
+                let full = Plan::cover(a, &l, &r, tris, leaf_area);
+                assert_eq!(format!("{fast:?}"), format!("{full:?}"), "area {a}");
+                let bits = |b: &Below| b.cost.map(f32::to_bits);
+                assert_eq!(bits(&fast.1), bits(&full.1), "area {a}");
+            }
+        }
+    }
 }
