@@ -258,13 +258,7 @@ pub(super) fn build(
     // pages when large, see `pages`); the rare invalid triangles leave a
     // marked reference, removed afterwards.
     let invalid = AtomicBool::new(false);
-    let room = n.max(spare.div_ceil(std::mem::size_of::<Ref>()));
-    let mut refs = PageVec::with_capacity(room);
-    if !refs.is_mapped() {
-        // (The larger reservation failed: the references alone.)
-        refs = PageVec::with_capacity(n);
-    }
-    let mut refs = refs.par_fill_in(n, Ref::INVALID, |i, r| match valid(i) {
+    let mut refs = PageVec::with_capacity_and_room(n, spare).par_fill_in(n, Ref::INVALID, |i, r| match valid(i) {
         Some(v) => *r = v,
         None => invalid.store(true, Ordering::Relaxed),
     });
@@ -467,12 +461,18 @@ fn extent(refs: &[Ref]) -> Extent {
 #[cfg(test)]
 pub(super) fn sah_cost(nodes: &[Node]) -> f32 {
     let Some(root) = nodes.first() else { return 0.0 };
-    let area = |n: &Node| Box4 { min: n.lo, max: n.hi }.half_area() as f64;
     let sum: f64 = nodes
         .iter()
-        .map(|n| if n.count() == 0 { C_TRAV as f64 * area(n) } else { (C_TRI as f64) * n.count() as f64 * area(n) })
+        .map(|n| {
+            let a = node_area(n);
+            if n.count() == 0 {
+                C_TRAV as f64 * a
+            } else {
+                C_TRI as f64 * n.count() as f64 * a
+            }
+        })
         .sum();
-    (sum / area(root).max(f64::MIN_POSITIVE)) as f32
+    (sum / node_area(root).max(f64::MIN_POSITIVE)) as f32
 }
 
 /// `ceil(log2(n))`, the depth a median split needs to reach single references.

@@ -59,6 +59,22 @@ impl<T: Copy> PageVec<T> {
         Self::from_heap(Vec::with_capacity(cap))
     }
 
+    /// [`PageVec::with_capacity`] for `cap` elements, in a mapping of at
+    /// least `room` bytes when one that large can be made, so that a later
+    /// [`PageVec::recycle`] can reuse its pages for an array of that size
+    /// (the room beyond what is written is address space only). Below
+    /// [`MIN_BYTES`] or where no mapping can be made, the room is not
+    /// reserved: only mappings are recycled.
+    pub(crate) fn with_capacity_and_room(cap: usize, room: usize) -> PageVec<T> {
+        let wanted = cap.max(room.div_ceil(std::mem::size_of::<T>().max(1)));
+        if wanted.saturating_mul(std::mem::size_of::<T>()) >= MIN_BYTES {
+            if let Some(m) = Self::map(wanted) {
+                return m;
+            }
+        }
+        Self::with_capacity(cap)
+    }
+
     /// The elements of `v`: moved into a mapping when large, else kept in
     /// `v`'s own buffer.
     pub(crate) fn from_vec(v: Vec<T>) -> PageVec<T> {
@@ -401,6 +417,19 @@ mod tests {
         let again: PageVec<u64> = heap.recycle(2);
         assert!(!again.is_mapped() && again.is_empty());
         assert_eq!(&again.par_fill_in(2, 9, |i, x| *x += i as u64)[..], &[9, 10]);
+    }
+
+    /// Room is reserved only as a mapping: a small array with a large room
+    /// is mapped with that room, a small room leaves a heap vector of the
+    /// array's own capacity.
+    #[test]
+    fn room_is_reserved_only_in_mappings() {
+        let big: PageVec<u64> = PageVec::with_capacity_and_room(10, 2 * MIN_BYTES);
+        #[cfg(target_os = "linux")]
+        assert!(big.is_mapped() && big.cap >= 2 * MIN_BYTES / 8);
+        drop(big);
+        let small: PageVec<u64> = PageVec::with_capacity_and_room(10, MIN_BYTES / 2);
+        assert!(!small.is_mapped() && small.cap < MIN_BYTES / 16);
     }
 
     #[test]

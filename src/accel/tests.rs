@@ -279,9 +279,11 @@ fn build_is_deterministic_across_thread_counts() {
         assert_eq!(a.sah_cost().to_bits(), b.sah_cost().to_bits(), "SAH with {threads} threads");
     }
     // The SAH summed up the recursion is the one-pass sum over the nodes,
-    // but for the order of the additions (f64 sums of f32 terms).
+    // but for the order of the additions: f64 sums of some 10^5 f32 terms
+    // differ by about 10^5 f64 ulps (1e-11 relative), so once rounded to
+    // f32 the two are equal or neighbours, at most one f32 ulp apart.
     let one_pass = super::build::sah_cost(&a.nodes);
-    assert!((a.sah_cost() - one_pass).abs() <= 1e-6 * one_pass, "{} against {one_pass}", a.sah_cost());
+    assert!((a.sah_cost() - one_pass).abs() <= f32::EPSILON * one_pass, "{} against {one_pass}", a.sah_cost());
     validate(&a, &tris);
 }
 
