@@ -625,8 +625,9 @@ mod tests {
                         Ref { lo: p.extend(encode(i)), hi: q.extend(0.0) }
                     })
                     .collect();
-                // Doubled centroid x below the threshold goes left.
-                let threshold = -8.0 + 16.0 * fraction + 1.0;
+                // Doubled centroid x (in [-8, 9)) below the threshold goes
+                // left: none of them at fraction 0, all at 1.
+                let threshold = -8.0 + 17.0 * fraction;
                 let pred = |c: Vec4| c.x < threshold;
                 let mut out = refs.clone();
                 let (mid, l, r) = partition(&mut out, pred);
