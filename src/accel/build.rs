@@ -5,7 +5,8 @@
 //! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
 //! axes (only the axis of the largest centroid extent for nodes of at least
 //! [`ONE_AXIS`] references, or elongated along it, see [`ELONGATED`]) and
-//! evaluates the SAH at every bucket boundary;
+//! evaluates the SAH at every bucket boundary (triangle nodes of three or
+//! four references instead try every split, see [`small`]);
 //! a SAH leaf-cost test
 //! decides when to stop (at most [`MAX_LEAF`] triangles per leaf). The
 //! bounds of both children are accumulated while partitioning. For
@@ -27,6 +28,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 mod bins;
+mod small;
 
 use bins::{best_bucket_split, best_pair_split, bin_count, Binner};
 
@@ -189,6 +191,10 @@ enum Split {
     Sah { axis: usize, bin: usize, nb: usize },
     /// Object median on `axis` (depth limit, or SAH found no split).
     Median { axis: usize },
+    /// Exact SAH split of a node of three or four triangles
+    /// ([`small::best_subset_split`]): reference `i` goes left when bit `i`
+    /// of `left` is set; `axis` is recorded in the node.
+    Subset { left: u8, axis: usize },
 }
 
 /// The builder's output: binary nodes in depth-first order and, for
@@ -348,6 +354,10 @@ fn build_rec<const MERGE: bool>(
             let (mid, l, r) = partition(refs, binner.below(axis, bin));
             (axis, mid, l, r)
         }
+        Split::Subset { left, axis } => {
+            let mid = small::reorder(refs, left);
+            (axis, mid, extent(&refs[..mid]), extent(&refs[mid..]))
+        }
         Split::Median { axis } => {
             let mid = n / 2;
             refs.select_nth_unstable_by(mid, |a, b| {
@@ -500,6 +510,18 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
     // Near the depth bound, median splits (halving) keep the tree shallow.
     if depth + ceil_log2(n) + 1 >= MAX_DEPTH {
         return fallback;
+    }
+    if MERGE && (3..=MAX_LEAF).contains(&n) {
+        // Every split, cheaper than the buckets (see `small`). The axis only
+        // labels the node: the triangle tree's traversal orders children by
+        // distance.
+        let (cost, left) = small::best_subset_split(refs);
+        let area = ext.bounds.half_area_nonempty();
+        return if C_TRI * n as f32 * area <= C_TRAV * area + C_TRI * cost {
+            Split::Leaf
+        } else {
+            Split::Subset { left, axis: largest }
+        };
     }
     let nb = bin_count(n);
     let binner = Binner::new(&ext.cbounds, nb);
