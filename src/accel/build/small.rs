@@ -8,7 +8,7 @@
 //! exact, so the chosen split is never worse by the SAH than the buckets'
 //! (which see only axis-aligned bucket boundaries), and it is cheaper:
 //! measured with callgrind on one single-threaded sphere build, 2 120 →
-//! 2 057 M instructions, the same SAH cost to the printed digits (87.885;
+//! 2 080 M instructions, the same SAH cost to the printed digits (87.885;
 //! Cornell box 16.4651, veach-bidir 21.7882) and the same closest hits.
 
 use super::{Box4, Ref};
