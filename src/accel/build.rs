@@ -491,9 +491,14 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
     if n <= 1 {
         return Split::Leaf;
     }
+    // The references' areas, for the early-leaf test and the small split.
+    let mut areas = [0.0f32; MAX_LEAF];
     if MERGE && n <= MAX_LEAF {
         // (References and the nodes over them are never empty boxes.)
-        let sum: f32 = refs.iter().map(|r| Box4 { min: r.lo, max: r.hi }.half_area_nonempty()).sum();
+        for (a, r) in areas.iter_mut().zip(refs) {
+            *a = Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
+        }
+        let sum: f32 = areas[..n].iter().sum();
         if sum >= EARLY_LEAF_RATIO * ext.bounds.half_area_nonempty() {
             return Split::Leaf;
         }
@@ -515,7 +520,7 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
         // Every split, cheaper than the buckets (see `small`). The axis only
         // labels the node: the triangle tree's traversal orders children by
         // distance.
-        let (cost, left) = small::best_subset_split(refs);
+        let (cost, left) = small::best_subset_split(refs, &areas);
         let area = ext.bounds.half_area_nonempty();
         return if C_TRI * n as f32 * area <= C_TRAV * area + C_TRI * cost {
             Split::Leaf

@@ -8,7 +8,7 @@
 //! exact, so the chosen split is never worse by the SAH than the buckets'
 //! (which see only axis-aligned bucket boundaries), and it is cheaper:
 //! measured with callgrind on one single-threaded sphere build, 2 120 →
-//! 2 080 M instructions, the same SAH cost to the printed digits (87.885;
+//! 2 069 M instructions, the same SAH cost to the printed digits (87.885;
 //! Cornell box 16.4651, veach-bidir 21.7882) and the same closest hits.
 
 use super::{Box4, Ref};
@@ -22,8 +22,10 @@ const _: () = assert!(MAX_LEAF == 4);
 /// both sides of the half-area of the side's box times its count (the
 /// quantity [`super::bins::best_bucket_split`] minimises) and bit `i` of
 /// `left` is set when `refs[i]` goes to the left side. Ties go to the first
-/// partition in a fixed order, so the choice is deterministic.
-pub(super) fn best_subset_split(refs: &[Ref]) -> (f32, u8) {
+/// partition in a fixed order, so the choice is deterministic. `single[i]`
+/// is the half-area of `refs[i]`'s box, which the caller's early-leaf test
+/// has already computed.
+pub(super) fn best_subset_split(refs: &[Ref], single: &[f32; MAX_LEAF]) -> (f32, u8) {
     let b = |i: usize| Box4 { min: refs[i].lo, max: refs[i].hi };
     let area = |x: &Box4| x.half_area_nonempty();
     let (b0, b1, b2) = (b(0), b(1), b(2));
@@ -39,18 +41,18 @@ pub(super) fn best_subset_split(refs: &[Ref]) -> (f32, u8) {
     };
     match refs.len() {
         3 => first_min(&[
-            (area(&b0) + 2.0 * area(&u12), 0b001),
-            (area(&b1) + 2.0 * area(&u02), 0b010),
-            (area(&b2) + 2.0 * area(&u01), 0b100),
+            (single[0] + 2.0 * area(&u12), 0b001),
+            (single[1] + 2.0 * area(&u02), 0b010),
+            (single[2] + 2.0 * area(&u01), 0b100),
         ]),
         4 => {
             let b3 = b(3);
             let (u03, u13, u23) = (b0.union(&b3), b1.union(&b3), b2.union(&b3));
             first_min(&[
-                (area(&b0) + 3.0 * area(&u12.union(&b3)), 0b0001),
-                (area(&b1) + 3.0 * area(&u02.union(&b3)), 0b0010),
-                (area(&b2) + 3.0 * area(&u01.union(&b3)), 0b0100),
-                (area(&b3) + 3.0 * area(&u01.union(&b2)), 0b1000),
+                (single[0] + 3.0 * area(&u12.union(&b3)), 0b0001),
+                (single[1] + 3.0 * area(&u02.union(&b3)), 0b0010),
+                (single[2] + 3.0 * area(&u01.union(&b3)), 0b0100),
+                (single[3] + 3.0 * area(&u01.union(&b2)), 0b1000),
                 (2.0 * (area(&u01) + area(&u23)), 0b0011),
                 (2.0 * (area(&u02) + area(&u13)), 0b0101),
                 (2.0 * (area(&u03) + area(&u12)), 0b1001),
@@ -115,7 +117,11 @@ mod tests {
             if trial % 7 == 0 {
                 refs[1] = Ref { lo: refs[0].lo.truncate().extend(encode(1)), hi: refs[0].hi };
             }
-            let (cost, left) = best_subset_split(&refs);
+            let mut single = [0.0; MAX_LEAF];
+            for (a, r) in single.iter_mut().zip(&refs) {
+                *a = Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
+            }
+            let (cost, left) = best_subset_split(&refs, &single);
             let all = (1u8..(1 << n) - 1).map(|m| cost_of(&refs, m));
             let least = all.fold(f32::INFINITY, f32::min);
             assert_eq!(cost.to_bits(), least.to_bits(), "trial {trial}");
