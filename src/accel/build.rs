@@ -28,9 +28,12 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 mod bins;
+mod out;
 mod small;
 
 use bins::{best_bucket_split, best_pair_split, bin_count, Binner};
+use out::Out;
+pub(super) use out::Tree;
 
 use super::pages::PageVec;
 use super::wide::{Below, Plan};
@@ -197,44 +200,6 @@ enum Split {
     Subset { left: u8, axis: usize },
 }
 
-/// The builder's output: binary nodes in depth-first order and, for
-/// triangles (`MERGE`), the wide collapse's plan of each node (computed as
-/// the build finishes the node; empty for boxes).
-pub(super) struct Tree {
-    /// The binary nodes.
-    pub nodes: PageVec<Node>,
-    /// `plans[i]`: the plan of `nodes[i]` (see [`Plan::interior`]).
-    pub plans: PageVec<Plan>,
-    /// SAH cost of the tree (see [`super::Bvh::sah_cost`]), summed as the
-    /// build makes the nodes (`MERGE` only; else 0).
-    pub sah: f32,
-    /// The references' buffer, dead once the tree is built, for the caller
-    /// to [`PageVec::recycle`] (empty when there was none to give).
-    pub spare: PageVec<u8>,
-}
-
-impl Tree {
-    /// An empty tree with room for the nodes of about `refs` references
-    /// (typical SAH trees with small leaves have about `refs` nodes).
-    fn for_refs<const MERGE: bool>(refs: usize) -> Tree {
-        let cap = refs + refs / 4;
-        Tree {
-            nodes: PageVec::with_capacity(cap),
-            plans: PageVec::with_capacity(if MERGE { cap } else { 0 }),
-            sah: 0.0,
-            spare: PageVec::default(),
-        }
-    }
-    /// Appends node `n` (and with `MERGE` a placeholder plan).
-    #[inline(always)]
-    fn push<const MERGE: bool>(&mut self, n: Node) {
-        self.nodes.push(n);
-        if MERGE {
-            self.plans.push(Plan::NONE);
-        }
-    }
-}
-
 /// Builds the tree over `n` triangles, `triangle(i)` giving the vertices of
 /// triangle `i` (`None`, like a non-finite vertex, skips it). Returns the
 /// nodes, the input index of each leaf-ordered triangle and the exact bounds
@@ -299,8 +264,11 @@ fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aab
     // Written by the leaves as they are made (in parallel, while their
     // references are in cache).
     let mut prims = vec![0; refs.len()];
+    let mut out = tree.out();
+    let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut out);
+    let (used, made) = (out.used, out.made);
     // Not shrunk: every caller converts the nodes and drops them.
-    let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut tree);
+    tree.finish(used, made);
     tree.sah = (sah / node_area(&tree.nodes[0]).max(f64::MIN_POSITIVE)) as f32;
     tree.spare = refs.recycle(0);
     (tree, prims, ext.bounds.aabb())
@@ -332,11 +300,11 @@ fn build_rec<const MERGE: bool>(
     first: usize,
     depth: usize,
     ext: Extent,
-    tree: &mut Tree,
+    out: &mut Out,
 ) -> (Below, f64) {
     let n = refs.len();
-    let me = tree.nodes.len();
-    tree.push::<MERGE>(node(&ext.bounds, first, (n as u32) << 2));
+    let me = out.next();
+    out.push(node(&ext.bounds, first, (n as u32) << 2));
     let (axis, mid, lext, rext) = match choose_split::<MERGE>(refs, &ext, depth) {
         Split::Leaf => {
             for (id, r) in ids.iter_mut().zip(refs.iter()) {
@@ -345,9 +313,9 @@ fn build_rec<const MERGE: bool>(
             if !MERGE {
                 return (Below::NONE, 0.0);
             }
-            let (plan, below) = Plan::leaf(&tree.nodes[me]);
-            tree.plans[me] = plan;
-            return (below, C_TRI as f64 * n as f64 * node_area(&tree.nodes[me]));
+            let (plan, below) = Plan::leaf(out.node(me));
+            out.set_plan(me, plan);
+            return (below, C_TRI as f64 * n as f64 * node_area(out.node(me)));
         }
         Split::Sah { axis, bin, nb } => {
             let binner = Binner::new(&ext.cbounds, nb);
@@ -369,21 +337,21 @@ fn build_rec<const MERGE: bool>(
     let (left, right) = refs.split_at_mut(mid);
     let (lids, rids) = ids.split_at_mut(mid);
     let (second, lb, rb) = if n >= PAR_SPLIT {
-        build_children_par::<MERGE>((left, lids), (right, rids), first, depth, (lext, rext), tree)
+        build_children_par::<MERGE>((left, lids), (right, rids), first, depth, (lext, rext), out)
     } else {
-        let lb = build_rec::<MERGE>(left, lids, first, depth + 1, lext, tree);
-        let base = tree.nodes.len();
-        let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, tree);
+        let lb = build_rec::<MERGE>(left, lids, first, depth + 1, lext, out);
+        let base = out.next();
+        let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, out);
         (base, lb, rb)
     };
     // The box was padded when the node was pushed.
-    tree.nodes[me].set_interior(second as u32, axis as u32);
+    out.node(me).set_interior(second as u32, axis as u32);
     if !MERGE {
         return (Below::NONE, 0.0);
     }
-    let (plan, below) = Plan::interior(&tree.nodes[me], &lb.0, &rb.0);
-    tree.plans[me] = plan;
-    (below, C_TRAV as f64 * node_area(&tree.nodes[me]) + lb.1 + rb.1)
+    let (plan, below) = Plan::interior(out.node(me), &lb.0, &rb.0);
+    out.set_plan(me, plan);
+    (below, C_TRAV as f64 * node_area(out.node(me)) + lb.1 + rb.1)
 }
 
 /// [`Node::half_area`] in `f64`, the area of the SAH costs [`Tree::sah`]
@@ -395,26 +363,47 @@ fn node_area(n: &Node) -> f64 {
 
 /// Builds the two subtrees of a node in parallel (`rayon::join`); returns
 /// the index of the second child and what [`build_rec`] returned for each
-/// side. The right subtree goes straight after the left one when it runs
-/// after it (always, on one thread), else (stolen by another thread) into
-/// its own tree that is appended afterwards: the same nodes and plans
-/// either way (a plan holds no node index).
+/// side.
+///
+/// The triangle tree's root (`MERGE`, `depth` 0) gives its second subtree
+/// the window after the `2 L - 1` slots its first one of `L` references can
+/// use at most, so both are written in place at once and the slots the
+/// first leaves unused stay zeros. Elsewhere the second subtree goes straight
+/// after the first when it runs after it (always, on one thread), else
+/// (stolen by another thread) into its own tree, copied in afterwards. Either
+/// way the same nodes and plans at the same places for any number of threads
+/// (a plan holds no node index). The root's copy was the largest, of half the
+/// tree, on one thread while the other waited: 3.4 ms of a two-thread sphere
+/// build, 24 ms in its first build (fresh pages written twice).
 fn build_children_par<const MERGE: bool>(
     (left, lids): (&mut [Ref], &mut [u32]),
     (right, rids): (&mut [Ref], &mut [u32]),
     first: usize,
     depth: usize,
     (lext, rext): (Extent, Extent),
-    tree: &mut Tree,
+    out: &mut Out,
 ) -> (usize, (Below, f64), (Below, f64)) {
     let mid = left.len();
+    if MERGE && depth == 0 {
+        let slots = 2 * mid - 1;
+        let (mut lo, mut ro) = out.split(slots);
+        let second = ro.base;
+        let (lb, rb) = rayon::join(
+            || build_rec::<MERGE>(left, lids, first, depth + 1, lext, &mut lo),
+            || build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut ro),
+        );
+        let (made, right_used) = (lo.made + ro.made, ro.used);
+        out.used += slots + right_used;
+        out.made += made;
+        return (second, lb, rb);
+    }
     // `.0`: the end of the left subtree once it is built.
-    let shared = Mutex::new((None, tree));
+    let shared = Mutex::new((None, out));
     let (lb, (rb, right_tree)) = rayon::join(
         || {
             let mut g = shared.lock().unwrap();
             let lb = build_rec::<MERGE>(left, lids, first, depth + 1, lext, g.1);
-            g.0 = Some(g.1.nodes.len());
+            g.0 = Some(g.1.next());
             lb
         },
         || {
@@ -424,19 +413,27 @@ fn build_children_par<const MERGE: bool>(
                 }
             }
             let mut own = Tree::for_refs::<MERGE>(right.len());
-            (build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut own), Some(own))
+            let mut o = own.out();
+            let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut o);
+            let used = o.used;
+            // Below the root's split, so without unused slots.
+            debug_assert_eq!(used, o.made);
+            own.finish(used, used);
+            (rb, Some(own))
         },
     );
-    let (left_end, tree) = shared.into_inner().unwrap();
+    let (left_end, out) = shared.into_inner().unwrap();
     let Some(right_tree) = right_tree else { return (left_end.unwrap(), lb, rb) };
-    let base = tree.nodes.len();
+    let base = out.next();
     for mut nd in right_tree.nodes.iter().copied() {
         if nd.count() == 0 {
             nd.set_offset(nd.offset() + base as u32);
         }
-        tree.nodes.push(nd);
+        out.push(nd);
     }
-    tree.plans.extend_from_slice(&right_tree.plans);
+    for (k, &p) in right_tree.plans.iter().enumerate() {
+        out.set_plan(base + k, p);
+    }
     (base, lb, rb)
 }
 

@@ -120,6 +120,11 @@ pub(crate) struct Node {
     hi: Vec4,
 }
 
+// SAFETY: `Node` is eight `f32`s without padding (`repr(C)`, 32 bytes), so
+// all-zero bytes are a valid node (an empty interior node).
+#[allow(unsafe_code)]
+unsafe impl pages::Zeroable for Node {}
+
 impl Node {
     /// Builds a node from padded corners, `offset` and `count << 2 | axis`.
     fn new(min: [f32; 3], max: [f32; 3], offset: u32, meta: u32) -> Node {
@@ -297,7 +302,7 @@ fn pack<B: tri4::Block + Send + Sync>(
     // Leaf children point at their triangle block and lanes instead of the
     // first slot. A leaf opens at most one block, and a binary tree of n
     // nodes has (n + 1) / 2 leaves.
-    let mut packer = tri4::Packer::new(nodes.len() / 2 + 1);
+    let mut packer = tri4::Packer::new(tree.count / 2 + 1);
     let root_leaf = root.map(|(first, count)| {
         let (block, mask) = packer.place(first, count as usize);
         LeafRef { block, mask }
@@ -387,7 +392,6 @@ impl Bvh {
         let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
         #[cfg(not(test))]
         let _ = triangle;
-        let nodes = &tree.nodes;
         // Indexed leaves are not prefetched (their vertices are gathered
         // from elsewhere).
         let prefetch = leaves.layout == LeafLayout::Vertices
@@ -396,9 +400,9 @@ impl Bvh {
                 >= PREFETCH_BYTES;
         Bvh {
             sah: tree.sah,
-            binary_nodes: nodes.len(),
+            binary_nodes: tree.count,
             #[cfg(test)]
-            nodes: nodes.to_vec(),
+            nodes: tree.nodes.to_vec(),
             wide,
             root_leaf,
             #[cfg(test)]

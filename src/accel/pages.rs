@@ -28,6 +28,16 @@ pub(crate) const MIN_BYTES: usize = 4 << 20;
 #[cfg(target_os = "linux")]
 const HUGE: usize = 2 << 20;
 
+/// Plain data for which all-zero bytes are a valid value
+/// ([`PageVec::zeroed`] relies on it).
+///
+/// # Safety
+/// Every field of the type must be valid as all-zero bytes (integers,
+/// floats, arrays and structs of them; no references, `NonNull`, enums
+/// without a zero variant).
+#[allow(unsafe_code)]
+pub(crate) unsafe trait Zeroable: Copy {}
+
 /// A growable array of `T` (plain data), in huge pages when large.
 pub(crate) struct PageVec<T: Copy> {
     /// First element: of the mapping, or of a `Vec`'s heap buffer.
@@ -73,6 +83,59 @@ impl<T: Copy> PageVec<T> {
             }
         }
         Self::with_capacity(cap)
+    }
+
+    /// `n` elements of all-zero bytes. A fresh mapping is zero-filled by the
+    /// kernel, so this writes nothing there and touches no page: the
+    /// untouched parts of an upper-bound-sized array cost address space
+    /// only (the builder's node arrays, written at places chosen in
+    /// advance, see `build::Out`). On the heap the zeros are written.
+    pub(crate) fn zeroed(n: usize) -> PageVec<T>
+    where
+        T: Zeroable,
+    {
+        let mut v = Self::with_capacity(n);
+        if v.is_mapped() && v.cap >= n {
+            // SAFETY: `n <= cap`; the mapping is fresh (`with_capacity`
+            // maps anew, never recycles), and a private anonymous mapping
+            // reads as zero bytes until written, which `T: Zeroable` says
+            // is a valid `T`.
+            #[allow(unsafe_code)]
+            unsafe {
+                v.set_len(n)
+            };
+            return v;
+        }
+        drop(v);
+        if n == 0 {
+            return Self::from_heap(Vec::new());
+        }
+        let layout = std::alloc::Layout::array::<T>(n).expect("array size overflows");
+        // SAFETY: `layout` has a non-zero size unless `T` is zero-sized
+        // (then a dangling pointer is a valid buffer); the allocation is
+        // checked, zero-filled, of `n` elements of `T`'s layout, so it is
+        // the buffer of a `Vec<T>` of length and capacity `n`, each element
+        // a valid `T` (`T: Zeroable`). `alloc_zeroed` (calloc) leaves large
+        // blocks to the kernel's zero pages instead of writing them.
+        #[allow(unsafe_code)]
+        let v = unsafe {
+            let p = if layout.size() == 0 {
+                std::ptr::NonNull::<T>::dangling().as_ptr()
+            } else {
+                let p = std::alloc::alloc_zeroed(layout).cast::<T>();
+                if p.is_null() {
+                    std::alloc::handle_alloc_error(layout);
+                }
+                p
+            };
+            Vec::from_raw_parts(p, n, n)
+        };
+        Self::from_heap(v)
+    }
+
+    /// Shortens the vector to `n` elements (no effect when it is not longer).
+    pub(crate) fn truncate(&mut self, n: usize) {
+        self.len = self.len.min(n);
     }
 
     /// The elements of `v`: moved into a mapping when large, else kept in
@@ -430,6 +493,32 @@ mod tests {
         drop(big);
         let small: PageVec<u64> = PageVec::with_capacity_and_room(10, MIN_BYTES / 2);
         assert!(!small.is_mapped() && small.cap < MIN_BYTES / 16);
+    }
+
+    // SAFETY: an integer.
+    #[allow(unsafe_code)]
+    unsafe impl Zeroable for u64 {}
+
+    /// `zeroed` gives `n` zeros, mapped (written by no one), on the heap
+    /// for small sizes and, without mappings, for large ones; `truncate`
+    /// shortens and never lengthens.
+    #[test]
+    fn zeroed_vectors_read_as_zeros() {
+        for (n, no_map) in [(0, false), (7, false), (MIN_BYTES / 8 + 999, false), (MIN_BYTES / 8 + 999, true)] {
+            NO_MAP.with(|f| f.set(no_map));
+            let mut v = PageVec::<u64>::zeroed(n);
+            NO_MAP.with(|f| f.set(false));
+            assert_eq!(v.len(), n);
+            assert_eq!(v.is_mapped(), n * 8 >= MIN_BYTES && !no_map, "{n} {no_map}");
+            assert!(v.iter().all(|&x| x == 0), "{n} {no_map}");
+            if n > 0 {
+                v[n - 1] = 5;
+                v.truncate(n + 10);
+                assert_eq!(v.len(), n);
+                v.truncate(n / 2);
+                assert_eq!(v.len(), n / 2);
+            }
+        }
     }
 
     #[test]

@@ -65,10 +65,12 @@ fn brute_closest(tris: &[[Vec3; 3]], ray: &Ray, t_max: f32) -> Option<(f32, u32)
 fn validate(bvh: &Bvh, input: &[[Vec3; 3]]) -> usize {
     let mut seen = vec![false; bvh.len()];
     let mut max_depth = 0;
+    let mut reached = 0;
     let mut stack = vec![(0usize, 0usize)];
     let contains = |n: &Node, p: Vec3| (0..3).all(|a| n.min()[a] <= p[a] && p[a] <= n.max()[a]);
     while let Some((i, depth)) = stack.pop() {
         let n = &bvh.nodes[i];
+        reached += 1;
         max_depth = max_depth.max(depth);
         if n.count() == 0 {
             let (a, b) = (i + 1, n.offset() as usize);
@@ -91,6 +93,9 @@ fn validate(bvh: &Bvh, input: &[[Vec3; 3]]) -> usize {
         }
     }
     assert!(seen.iter().all(|&s| s), "triangle not referenced by any leaf");
+    // The node count does not include the unused slots the root's split
+    // can leave (see `build::build_children_par`).
+    assert_eq!(reached, bvh.node_count(), "nodes reached from the root");
     max_depth
 }
 
@@ -285,6 +290,9 @@ fn build_is_deterministic_across_thread_counts() {
     let one_pass = super::build::sah_cost(&a.nodes);
     assert!((a.sah_cost() - one_pass).abs() <= f32::EPSILON * one_pass, "{} against {one_pass}", a.sah_cost());
     validate(&a, &tris);
+    // The root's second child was placed after the most slots its first
+    // child could use (so zeros lie between).
+    assert!(a.nodes.len() > a.node_count(), "{} slots, {} nodes", a.nodes.len(), a.node_count());
 }
 
 /// A hit's exact bits, for bit-for-bit comparisons.

@@ -198,6 +198,11 @@ fn unpack2(t: u8) -> (u8, u8) {
     (t >> 4, t & 15)
 }
 
+// SAFETY: `Plan` is integers only (the bytes between `leaf` and `inner`
+// are padding), so all-zero bytes are a valid plan (`Plan::NONE`).
+#[allow(unsafe_code)]
+unsafe impl super::pages::Zeroable for Plan {}
+
 impl Plan {
     /// A placeholder, overwritten once the node's subtree is built.
     pub(crate) const NONE: Plan = Plan { take: [0; WIDTH], open: 0, leaf: 0, inner: 0 };
