@@ -296,6 +296,7 @@ fn pack<B: tri4::Block + Send + Sync>(
     tree: &mut build::Tree,
     prims: &[u32],
     set: impl Fn(&mut B, usize, u32) + Sync,
+    ahead: impl Fn(u32, u8) + Sync,
 ) -> (PageVec<wide::WideNode>, Option<LeafRef>, PageVec<B>) {
     let nodes = &tree.nodes;
     let (mut wide, root) = wide::collapse(nodes, &tree.plans);
@@ -315,7 +316,7 @@ fn pack<B: tri4::Block + Send + Sync>(
             }
         }
     }
-    (wide, root_leaf, packer.finish(prims, set, std::mem::take(&mut tree.spare)))
+    (wide, root_leaf, packer.finish(prims, set, ahead, std::mem::take(&mut tree.spare)))
 }
 
 /// Bytes the leaf blocks of `n` triangles can take at most (a leaf opens at
@@ -340,7 +341,12 @@ impl Bvh {
         assert!(triangles.len() < MAX_TRIANGLES, "Bvh::build supports fewer than 2^30 triangles");
         let triangle = |i: usize| Some(triangles[i]);
         let (mut tree, prims, bounds) = build::build(triangles.len(), triangle, block_room(triangles.len()));
-        let (wide, root_leaf, blocks) = pack(&mut tree, &prims, tri4::vertex_lanes(triangle));
+        let ahead = |prim: u32, _| {
+            if let Some(t) = triangles.get(prim as usize) {
+                traverse::prefetch_lines(t);
+            }
+        };
+        let (wide, root_leaf, blocks) = pack(&mut tree, &prims, tri4::vertex_lanes(triangle), ahead);
         let leaves = Leaves { layout: LeafLayout::Vertices, blocks, ..Leaves::default() };
         Bvh::assemble(&tree, prims, bounds, (wide, root_leaf, leaves), triangle)
     }
@@ -365,13 +371,31 @@ impl Bvh {
             t.iter().all(|&k| (k as usize) < np).then(|| t.map(|k| positions[k as usize]))
         };
         let (mut tree, prims, bounds) = build::build(indices.len(), triangle, block_room(indices.len()));
+        // The index triple first, then (once it is in cache) its vertices.
+        let ahead = |prim: u32, stage: u8| {
+            let Some(t) = indices.get(prim as usize) else { return };
+            if stage == 0 {
+                traverse::prefetch_lines(t);
+            } else {
+                for &k in t {
+                    if let Some(p) = positions.get(k as usize) {
+                        traverse::prefetch_lines(p);
+                    }
+                }
+            }
+        };
         let packed = match layout {
             LeafLayout::Vertices => {
-                let (wide, root_leaf, blocks) = pack(&mut tree, &prims, tri4::vertex_lanes(triangle));
+                let (wide, root_leaf, blocks) = pack(&mut tree, &prims, tri4::vertex_lanes(triangle), ahead);
                 (wide, root_leaf, Leaves { layout, blocks, ..Leaves::default() })
             }
             LeafLayout::Indexed => {
-                let (wide, root_leaf, mut iblocks) = pack(&mut tree, &prims, tri4::index_lanes(indices));
+                let only_indices = |prim: u32, stage: u8| {
+                    if stage == 0 {
+                        ahead(prim, 0);
+                    }
+                };
+                let (wide, root_leaf, mut iblocks) = pack(&mut tree, &prims, tri4::index_lanes(indices), only_indices);
                 let positions = tri4::renumber_vertices(&mut iblocks, positions);
                 (wide, root_leaf, Leaves { layout, iblocks, positions, ..Leaves::default() })
             }

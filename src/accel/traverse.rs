@@ -99,7 +99,7 @@ pub(super) fn node_hits<const AVX: bool>(
 /// never faults and changes no value).
 #[inline(always)]
 #[allow(unsafe_code)]
-fn prefetch_lines<T>(r: &T) {
+pub(super) fn prefetch_lines<T>(r: &T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};

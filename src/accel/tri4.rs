@@ -170,6 +170,10 @@ pub(crate) struct Packer {
     open: [Option<u32>; 4],
 }
 
+/// How many blocks ahead [`Packer::finish`] prefetches the triangles'
+/// data (twice as far for a first stage, see there).
+const AHEAD: usize = 8;
+
 /// An unused lane in [`Packer::lanes`].
 const UNUSED: u32 = u32::MAX;
 
@@ -206,14 +210,29 @@ impl Packer {
     /// stay as in [`Block::EMPTY`]), in parallel: the vertex reads are most
     /// of the packing's time. Written into `room` when it is a mapping large
     /// enough ([`PageVec::recycle`]), else into a fresh array.
+    ///
+    /// `ahead(prim, stage)` is called for the triangles of the blocks
+    /// [`AHEAD`] (`stage` 1) and twice that (`stage` 0) places further on,
+    /// to prefetch what `set` will read: its reads are gathers in leaf
+    /// order, which on their own leave the loop waiting on each miss.
     pub fn finish<B: Block + Send + Sync>(
         self,
         prims: &[u32],
         set: impl Fn(&mut B, usize, u32) + Sync,
+        ahead: impl Fn(u32, u8) + Sync,
         room: PageVec<u8>,
     ) -> PageVec<B> {
         let lanes = &self.lanes;
         room.recycle(lanes.len()).par_fill_in(lanes.len(), B::EMPTY, |b, block| {
+            for (stage, d) in [(0, 2 * AHEAD), (1, AHEAD)] {
+                if let Some(next) = lanes.get(b + d) {
+                    for &slot in next {
+                        if slot != UNUSED {
+                            ahead(prims[slot as usize], stage);
+                        }
+                    }
+                }
+            }
             for (j, &slot) in lanes[b].iter().enumerate() {
                 if slot != UNUSED {
                     set(block, j, prims[slot as usize]);
