@@ -303,7 +303,10 @@ fn pack<B: tri4::Block + Send + Sync>(
     // Leaf children point at their triangle block and lanes instead of the
     // first slot. A leaf opens at most one block, and a binary tree of n
     // nodes has (n + 1) / 2 leaves.
-    let mut packer = tri4::Packer::new(tree.count / 2 + 1);
+    // The lane map goes into the plans' pages, dead once collapsed and
+    // already faulted in (4.5 MB of the sphere's 12: less fresh memory).
+    let plans = std::mem::take(&mut tree.plans);
+    let mut packer = tri4::Packer::new_in(plans.recycle(tree.count / 2 + 1));
     let root_leaf = root.map(|(first, count)| {
         let (block, mask) = packer.place(first, count as usize);
         LeafRef { block, mask }

@@ -178,11 +178,13 @@ const AHEAD: usize = 8;
 const UNUSED: u32 = u32::MAX;
 
 impl Packer {
-    /// Packer for at most `capacity` blocks (an upper bound costs only
-    /// address space: the lanes are in huge pages when many, see
-    /// [`super::pages`]).
-    pub fn new(capacity: usize) -> Packer {
-        Packer { lanes: PageVec::with_capacity(capacity), open: [None; 4] }
+    /// Packer whose lane map is written into `room`, an empty vector with
+    /// room for at most as many blocks as it will open (an upper bound
+    /// costs only address space when mapped; a [`PageVec::recycle`]d
+    /// mapping reuses pages already faulted in).
+    pub fn new_in(room: PageVec<[u32; 4]>) -> Packer {
+        debug_assert!(room.is_empty());
+        Packer { lanes: room, open: [None; 4] }
     }
 
     /// Places the leaf of slots `first..first + count` (`1 <= count <= 4`);
