@@ -266,9 +266,9 @@ fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aab
     let mut prims = vec![0; refs.len()];
     let mut out = tree.out();
     let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut out);
-    let (used, made) = (out.used, out.made);
+    let (used, unused) = (out.used, out.unused);
     // Not shrunk: every caller converts the nodes and drops them.
-    tree.finish(used, made);
+    tree.finish(used, unused);
     tree.sah = (sah / node_area(&tree.nodes[0]).max(f64::MIN_POSITIVE)) as f32;
     tree.spare = refs.recycle(0);
     (tree, prims, ext.bounds.aabb())
@@ -392,9 +392,8 @@ fn build_children_par<const MERGE: bool>(
             || build_rec::<MERGE>(left, lids, first, depth + 1, lext, &mut lo),
             || build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut ro),
         );
-        let (made, right_used) = (lo.made + ro.made, ro.used);
-        out.used += slots + right_used;
-        out.made += made;
+        let (l, r) = ((lo.used, lo.unused), (ro.used, ro.unused));
+        out.join(slots, l, r);
         return (second, lb, rb);
     }
     // `.0`: the end of the left subtree once it is built.
@@ -415,10 +414,9 @@ fn build_children_par<const MERGE: bool>(
             let mut own = Tree::for_refs::<MERGE>(right.len());
             let mut o = own.out();
             let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut o);
-            let used = o.used;
             // Below the root's split, so without unused slots.
-            debug_assert_eq!(used, o.made);
-            own.finish(used, used);
+            let (used, unused) = (o.used, o.unused);
+            own.finish(used, unused);
             (rb, Some(own))
         },
     );

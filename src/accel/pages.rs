@@ -89,24 +89,25 @@ impl<T: Copy> PageVec<T> {
     /// kernel, so this writes nothing there and touches no page: the
     /// untouched parts of an upper-bound-sized array cost address space
     /// only (the builder's node arrays, written at places chosen in
-    /// advance, see `build::Out`). On the heap the zeros are written.
+    /// advance, see `build::Out`). On the heap the buffer comes from
+    /// `alloc_zeroed` (calloc), which leaves large blocks to the kernel's
+    /// zero pages too.
     pub(crate) fn zeroed(n: usize) -> PageVec<T>
     where
         T: Zeroable,
     {
-        let mut v = Self::with_capacity(n);
-        if v.is_mapped() && v.cap >= n {
-            // SAFETY: `n <= cap`; the mapping is fresh (`with_capacity`
-            // maps anew, never recycles), and a private anonymous mapping
-            // reads as zero bytes until written, which `T: Zeroable` says
-            // is a valid `T`.
-            #[allow(unsafe_code)]
-            unsafe {
-                v.set_len(n)
-            };
-            return v;
+        if n.saturating_mul(std::mem::size_of::<T>()) >= MIN_BYTES {
+            if let Some(mut v) = Self::map(n) {
+                // SAFETY: `map` gives room for `n` in a fresh private
+                // anonymous mapping, which reads as zero bytes until
+                // written, and `T: Zeroable` says those are a valid `T`.
+                #[allow(unsafe_code)]
+                unsafe {
+                    v.set_len(n)
+                };
+                return v;
+            }
         }
-        drop(v);
         if n == 0 {
             return Self::from_heap(Vec::new());
         }
@@ -115,8 +116,7 @@ impl<T: Copy> PageVec<T> {
         // (then a dangling pointer is a valid buffer); the allocation is
         // checked, zero-filled, of `n` elements of `T`'s layout, so it is
         // the buffer of a `Vec<T>` of length and capacity `n`, each element
-        // a valid `T` (`T: Zeroable`). `alloc_zeroed` (calloc) leaves large
-        // blocks to the kernel's zero pages instead of writing them.
+        // a valid `T` (`T: Zeroable`).
         #[allow(unsafe_code)]
         let v = unsafe {
             let p = if layout.size() == 0 {

@@ -43,13 +43,14 @@ impl Tree {
     }
     /// All of the tree's slots, as the window a build writes.
     pub(super) fn out(&mut self) -> Out<'_> {
-        Out { nodes: &mut self.nodes, plans: &mut self.plans, base: 0, used: 0, made: 0 }
+        Out { nodes: &mut self.nodes, plans: &mut self.plans, base: 0, used: 0, unused: 0 }
     }
-    /// Keeps the slots a finished build used and the count it made.
-    pub(super) fn finish(&mut self, used: usize, made: usize) {
+    /// Keeps the slots a finished build's window used (`out.used`, of which
+    /// `out.unused` were skipped) and counts the nodes.
+    pub(super) fn finish(&mut self, used: usize, unused: usize) {
         self.nodes.truncate(used);
         self.plans.truncate(used);
-        self.count = made;
+        self.count = used - unused;
     }
 }
 
@@ -67,10 +68,10 @@ pub(crate) struct Out<'a> {
     /// The same slots' plans (empty without `MERGE`).
     plans: &'a mut [Plan],
     pub(super) base: usize,
-    /// Slots written, from the window's start.
+    /// Slots used from the window's start (written, or skipped).
     pub(super) used: usize,
-    /// Nodes made (`used` less unused slots).
-    pub(super) made: usize,
+    /// Of those, the slots skipped by [`Out::split`]s: never written.
+    pub(super) unused: usize,
 }
 
 impl Out<'_> {
@@ -83,7 +84,6 @@ impl Out<'_> {
     pub(super) fn push(&mut self, n: Node) {
         self.nodes[self.used] = n;
         self.used += 1;
-        self.made += 1;
     }
     /// Node `i` (a tree index inside the window).
     #[inline(always)]
@@ -95,7 +95,8 @@ impl Out<'_> {
         self.plans[i - self.base] = p;
     }
     /// The unwritten rest of the window as two windows: its next `first`
-    /// slots and the others.
+    /// slots and the others. Once both are built, [`Out::join`] takes
+    /// their slots back.
     pub(super) fn split(&mut self, first: usize) -> (Out<'_>, Out<'_>) {
         let at = self.used;
         let (ln, rn) = self.nodes[at..].split_at_mut(first);
@@ -104,8 +105,20 @@ impl Out<'_> {
         let (lp, rp) = plans.split_at_mut(first.min(plans.len()));
         let base = self.base + at;
         (
-            Out { nodes: ln, plans: lp, base, used: 0, made: 0 },
-            Out { nodes: rn, plans: rp, base: base + first, used: 0, made: 0 },
+            Out { nodes: ln, plans: lp, base, used: 0, unused: 0 },
+            Out { nodes: rn, plans: rp, base: base + first, used: 0, unused: 0 },
         )
+    }
+    /// Takes back the slots of the two windows of a [`Out::split`] at
+    /// `first` (`lo`'s `used` and `unused`, `ro`'s): the part of the first
+    /// `first` slots that `lo` left unused is skipped.
+    pub(super) fn join(
+        &mut self,
+        first: usize,
+        (lo_used, lo_unused): (usize, usize),
+        (ro_used, ro_unused): (usize, usize),
+    ) {
+        self.used += first + ro_used;
+        self.unused += (first - lo_used) + lo_unused + ro_unused;
     }
 }
