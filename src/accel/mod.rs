@@ -229,7 +229,7 @@ pub struct Bvh {
     /// layout. Read from here, it costs a field load per query instead of a
     /// `OnceLock` check.
     kernel: Kernel,
-    /// Closest-hit queries prefetch (vertex leaves of a large tree, see
+    /// Closest-hit queries prefetch (a large tree, either leaf layout, see
     /// [`PREFETCH_BYTES`]).
     prefetch: bool,
 }
@@ -419,12 +419,11 @@ impl Bvh {
         let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
         #[cfg(not(test))]
         let _ = triangle;
-        // Indexed leaves are not prefetched (their vertices are gathered
-        // from elsewhere).
-        let prefetch = leaves.layout == LeafLayout::Vertices
-            && wide.len() * std::mem::size_of::<wide::WideNode>()
-                + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
-                >= PREFETCH_BYTES;
+        let prefetch = wide.len() * std::mem::size_of::<wide::WideNode>()
+            + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
+            + leaves.iblocks.len() * std::mem::size_of::<tri4::IndexBlock>()
+            + leaves.positions.len() * std::mem::size_of::<f32>()
+            >= PREFETCH_BYTES;
         Bvh {
             sah: tree.sah,
             binary_nodes: tree.count,
@@ -533,6 +532,13 @@ impl Bvh {
         self.intersect_isa::<true, true, false>(pr, t_max)
     }
 
+    /// [`Bvh::intersect_v3_indexed`] with prefetching, for large trees.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe,popcnt")]
+    fn intersect_v3_indexed_prefetch(&self, pr: &PreparedRay, t_max: f32) -> Option<Hit> {
+        self.intersect_isa::<true, true, true>(pr, t_max)
+    }
+
     /// [`Bvh::intersect`] for [`LeafLayout::Indexed`] leaves, out of line so the
     /// callers of the common layout stay small.
     #[inline(never)]
@@ -541,7 +547,16 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::V3Indexed {
             // SAFETY: as in `intersect`.
-            return unsafe { self.intersect_v3_indexed(pr, t_max) };
+            return unsafe {
+                if self.prefetch {
+                    self.intersect_v3_indexed_prefetch(pr, t_max)
+                } else {
+                    self.intersect_v3_indexed(pr, t_max)
+                }
+            };
+        }
+        if self.prefetch {
+            return self.intersect_isa::<false, true, true>(pr, t_max);
         }
         self.intersect_isa::<false, true, false>(pr, t_max)
     }

@@ -525,7 +525,8 @@ fn watertight_cube() {
 #[test]
 fn large_trees_prefetch_and_give_the_same_hits() {
     // 80 000 triangles take about 5 MB of nodes and blocks, above
-    // `PREFETCH_BYTES`: the closest-hit queries run the prefetching copy,
+    // `PREFETCH_BYTES`: the closest-hit queries run the prefetching copy
+    // (either leaf layout),
     // which must answer exactly as the plain one; any-hit and filtered
     // queries run the plain ones.
     let mut rng = Rng(23);
@@ -533,6 +534,13 @@ fn large_trees_prefetch_and_give_the_same_hits() {
     let big = Bvh::build(&tris);
     assert!(big.prefetch);
     assert!(!Bvh::build(&tris[..5_000]).prefetch);
+    // The same triangles with indexed leaves (three vertices of their own
+    // each): about 6 MB, prefetched too, and hit as the vertex leaves are.
+    let pos: Vec<Vec3> = tris.iter().flatten().copied().collect();
+    let idx: Vec<[u32; 3]> = (0..tris.len() as u32).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
+    let compact = Bvh::build_indexed(&pos, &idx, LeafLayout::Indexed);
+    assert!(compact.prefetch);
+    assert!(!Bvh::build_indexed(&pos, &idx[..5_000], LeafLayout::Indexed).prefetch);
     let bits = hit_bits;
     for k in 0..3000 {
         let r = Ray::new(rng.vec(-12.0, 12.0), rng.dir());
@@ -541,6 +549,9 @@ fn large_trees_prefetch_and_give_the_same_hits() {
         let plain = big.intersect_isa::<false, false, false>(&p, t_max);
         assert_eq!(bits(big.intersect_isa::<false, false, true>(&p, t_max)), bits(plain), "ray {k}");
         assert_eq!(bits(big.intersect(&r, t_max)), bits(plain), "ray {k}: the public query");
+        assert_eq!(bits(compact.intersect_isa::<false, true, true>(&p, t_max)), bits(plain), "indexed ray {k}");
+        assert_eq!(bits(compact.intersect_isa::<false, true, false>(&p, t_max)), bits(plain), "indexed ray {k}");
+        assert_eq!(bits(compact.intersect(&r, t_max)), bits(plain), "indexed ray {k}: the public query");
         assert_eq!(big.occluded(&r, t_max), big.occluded_isa::<false, false>(&p, t_max), "ray {k}");
         #[cfg(target_arch = "x86_64")]
         if crate::render::v3_enabled() {
@@ -548,6 +559,11 @@ fn large_trees_prefetch_and_give_the_same_hits() {
             // SAFETY: `v3_enabled` holds.
             let (a, b) = unsafe { (big.intersect_v3_prefetch(&p, t_max), big.intersect_v3(&p, t_max)) };
             assert_eq!(bits(a), bits(b), "v3 ray {k}");
+            #[allow(unsafe_code)]
+            // SAFETY: as above.
+            let (a, b) =
+                unsafe { (compact.intersect_v3_indexed_prefetch(&p, t_max), compact.intersect_v3_indexed(&p, t_max)) };
+            assert_eq!((bits(a), bits(b)), (bits(plain), bits(plain)), "v3 indexed ray {k}");
         }
         let odd = |h: &Hit| h.prim % 3 != 1;
         assert_eq!(

@@ -205,7 +205,7 @@ impl Bvh {
             let mut next_t = f32::INFINITY;
             if PF {
                 for k in lanes(mask) {
-                    self.prefetch_child(node.index[k], node.count[k]);
+                    self.prefetch_child::<IDX>(node.index[k], node.count[k]);
                 }
             }
             let mut leaves = 0u32;
@@ -255,13 +255,18 @@ impl Bvh {
     }
 
     /// Asks the caches for the child `(index, count)` of a wide node (a
-    /// triangle block when `count > 0`, else a wide node): all of its cache
+    /// triangle block when `count > 0`, of the layout `IDX` names, else a
+    /// wide node): all of its cache
     /// lines, so a ray's waits for the several children its slab test kept
     /// overlap instead of following one another (see `PREFETCH_BYTES`).
     #[inline(always)]
-    fn prefetch_child(&self, index: u32, count: u8) {
+    fn prefetch_child<const IDX: bool>(&self, index: u32, count: u8) {
         if count > 0 {
-            if let Some(b) = self.leaves.blocks.get(index as usize) {
+            if IDX {
+                if let Some(b) = self.leaves.iblocks.get(index as usize) {
+                    prefetch_lines(b);
+                }
+            } else if let Some(b) = self.leaves.blocks.get(index as usize) {
                 prefetch_lines(b);
             }
         } else if let Some(n) = self.wide.get(index as usize) {
