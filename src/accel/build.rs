@@ -1,7 +1,10 @@
 //! Binned-SAH BVH construction.
 //!
 //! Recursive top-down build over an array of primitive references that is
-//! partitioned in place. Each node bins the reference centroids into [`BINS`]
+//! partitioned in place; on large meshes a reference can stand for two
+//! consecutive triangles that share an edge (see [`pairable`]), so meshes
+//! stored as quads or strips are built over half as many references, and the
+//! SAH counts triangles, not references. Each node bins the reference centroids into [`BINS`]
 //! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
 //! axes (only the axis of the largest centroid extent for nodes of at least
 //! [`ONE_AXIS`] references, or elongated along it, see [`ELONGATED`]) and
@@ -22,7 +25,7 @@
 //! Boxes are SIMD `Vec4`s whose `w` lane is ignored (a reference keeps its
 //! triangle index in `lo.w`).
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
@@ -116,9 +119,11 @@ impl Box4 {
     }
 }
 
-/// A primitive reference: the triangle's box, with the index into the
-/// compacted input [`encode`]d in `lo.w` (a normal float: no denormal
-/// slowdowns in the centroid arithmetic). 32 bytes.
+/// A primitive reference: the box of a triangle, or of two consecutive
+/// triangles (see [`pairable`]), with the (first) triangle's input index
+/// [`encode`]d in `lo.w` and the number of triangles (1.0 or 2.0) in `hi.w`
+/// (normal floats: no denormal slowdowns in the centroid arithmetic).
+/// 32 bytes.
 #[derive(Clone, Copy, Debug)]
 struct Ref {
     lo: Vec4,
@@ -128,20 +133,31 @@ struct Ref {
 impl Ref {
     fn new(t: &[Vec3; 3], id: u32) -> Ref {
         let (min, max) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-        Ref { lo: min.extend(encode(id)), hi: max.extend(0.0) }
+        Ref { lo: min.extend(encode(id)), hi: max.extend(1.0) }
     }
-    /// Stands for an invalid triangle until it is removed (see [`build`]):
-    /// an id no valid reference has.
-    const INVALID: Ref = Ref { lo: Vec4::new(0.0, 0.0, 0.0, f32::NAN), hi: Vec4::ZERO };
-    fn is_invalid(&self) -> bool {
-        self.lo.w.is_nan()
-    }
+    /// A placeholder (the reference pass's slots before they are written).
+    const EMPTY: Ref = Ref { lo: Vec4::ZERO, hi: Vec4::new(0.0, 0.0, 0.0, 1.0) };
     fn from_box(b: &Aabb, id: u32) -> Ref {
-        Ref { lo: b.min.extend(encode(id)), hi: b.max.extend(0.0) }
+        Ref { lo: b.min.extend(encode(id)), hi: b.max.extend(1.0) }
     }
+    /// The (first) triangle's index.
     #[inline(always)]
     fn id(&self) -> u32 {
         decode(self.lo.w)
+    }
+    /// Half the surface area of the box.
+    #[inline(always)]
+    fn half_area(&self) -> f32 {
+        Box4 { min: self.lo, max: self.hi }.half_area_nonempty()
+    }
+    /// The number of triangles, 1 or 2 (`hi.w`).
+    #[inline(always)]
+    fn tris(&self) -> u32 {
+        if self.hi.w == 2.0 {
+            2
+        } else {
+            1
+        }
     }
     /// Twice the box centre, `lo + hi`: the builder bins and partitions on
     /// it and on the bounds of it ([`Extent::cbounds`]). Halving is exact
@@ -190,8 +206,9 @@ impl Extent {
 enum Split {
     /// Make a leaf.
     Leaf,
-    /// SAH split: references whose bucket (of `nb`) on `axis` is `< bin` go left.
-    Sah { axis: usize, bin: usize, nb: usize },
+    /// SAH split: references whose bucket (of `nb`) on `axis` is `< bin` go
+    /// left, `ltris` triangles.
+    Sah { axis: usize, bin: usize, nb: usize, ltris: usize },
     /// Object median on `axis` (depth limit, or SAH found no split).
     Median { axis: usize },
     /// Exact SAH split of a node of three or four triangles
@@ -206,28 +223,117 @@ enum Split {
 /// of the valid triangles. The references' mapping reserves at least
 /// `spare` bytes (address space only until written), so that
 /// [`Tree::spare`] can hold what the caller makes next.
+///
+/// Consecutive triangles that share an edge and overlap ([`pairable`]) are
+/// built over as one reference, which the leaves split again: half as many
+/// references to bin and partition on meshes stored as strips or quads, for
+/// a leaf that the SAH would almost always have made anyway. Inputs of
+/// fewer than [`PAR_SPLIT`] triangles, whose build takes well under a
+/// millisecond, keep one reference per triangle: the finest tree (on the
+/// 36-triangle Cornell box pairing made the render 2.8 % more expensive).
 pub(super) fn build(
     n: usize,
     triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync,
     spare: usize,
 ) -> (Tree, Vec<u32>, Aabb) {
-    let valid = |i: usize| triangle(i).filter(finite).map(|t| Ref::new(&t, i as u32));
+    let chunk = |c: usize, slots: &mut [Ref]| chunk_refs(c * REF_CHUNK, slots, &triangle, n >= PAR_SPLIT);
     // Small inputs stay on the calling thread (waking the pool costs more).
     if n < PAR_SPLIT {
-        return build_refs::<true>(PageVec::from_vec((0..n).filter_map(valid).collect()));
+        let mut refs = vec![Ref::EMPTY; n];
+        let (k, tris) = chunk(0, &mut refs);
+        refs.truncate(k);
+        return build_refs::<true>(PageVec::from_vec(refs), tris);
     }
-    // One reference per triangle, written in place in parallel (in huge
-    // pages when large, see `pages`); the rare invalid triangles leave a
-    // marked reference, removed afterwards.
-    let invalid = AtomicBool::new(false);
-    let mut refs = PageVec::with_capacity_and_room(n, spare).par_fill_in(n, Ref::INVALID, |i, r| match valid(i) {
-        Some(v) => *r = v,
-        None => invalid.store(true, Ordering::Relaxed),
+    // Written in place in parallel (in huge pages when large, see `pages`).
+    let tris = AtomicUsize::new(0);
+    let refs = PageVec::with_capacity_and_room(n, spare).par_fill_chunks(n, REF_CHUNK, Ref::EMPTY, |c, slots| {
+        let (k, t) = chunk(c, slots);
+        tris.fetch_add(t, Ordering::Relaxed);
+        k
     });
-    if invalid.into_inner() {
-        refs = PageVec::from_vec(refs.iter().copied().filter(|r| !r.is_invalid()).collect());
+    build_refs::<true>(refs, tris.into_inner())
+}
+
+/// Triangles per chunk of the reference pass: pairs never straddle two
+/// chunks, so the references do not depend on the thread count.
+const REF_CHUNK: usize = 4096;
+
+/// Two consecutive triangles sharing an edge become one reference when
+/// their boxes' half-areas add up to at least this multiple of their
+/// union's: the two halves of a quad (2.0 for an axis-aligned one), not two
+/// faces meeting at an angle (below 1.0), whose union box is mostly empty.
+const PAIR_RATIO: f32 = 1.2;
+
+/// Writes the references of triangles `first..first + slots.len()` into a
+/// prefix of `slots`, with `pair`, pairing greedily from the first
+/// ([`pairable`]); returns `(references, triangles)`, invalid triangles
+/// skipped. Each triangle's box and half-area are computed once.
+fn chunk_refs(
+    first: usize,
+    slots: &mut [Ref],
+    triangle: &impl Fn(usize) -> Option<[Vec3; 3]>,
+    pair: bool,
+) -> (usize, usize) {
+    let (mut k, mut tris) = (0, 0);
+    // The previous valid triangle while it is unpaired: its vertices,
+    // reference and half-area.
+    let mut prev: Option<([Vec3; 3], Ref, f32)> = None;
+    for i in first..first + slots.len() {
+        let Some(t) = triangle(i).filter(finite) else {
+            if let Some((_, r, _)) = prev.take() {
+                slots[k] = r;
+                (k, tris) = (k + 1, tris + 1);
+            }
+            continue;
+        };
+        let r = Ref::new(&t, i as u32);
+        let a = r.half_area();
+        let Some((p, pr, pa)) = prev.take() else {
+            prev = Some((t, r, a));
+            continue;
+        };
+        match pair.then(|| pairable((&p, &pr, pa), (&t, &r, a))).flatten() {
+            Some(both) => {
+                slots[k] = both;
+                (k, tris) = (k + 1, tris + 2);
+            }
+            None => {
+                slots[k] = pr;
+                (k, tris) = (k + 1, tris + 1);
+                prev = Some((t, r, a));
+            }
+        }
     }
-    build_refs::<true>(refs)
+    if let Some((_, r, _)) = prev {
+        slots[k] = r;
+        (k, tris) = (k + 1, tris + 1);
+    }
+    (k, tris)
+}
+
+/// The reference over triangles `t` and `u` (consecutive and valid, with
+/// their references and half-areas), if they make one: their boxes'
+/// half-areas add up to at least [`PAIR_RATIO`] times their union's, and
+/// they share an edge (two vertices equal). The pair keeps the first
+/// triangle's index (the smaller: [`encode`] is monotonic, so the
+/// minimum of the boxes' `lo` keeps it).
+#[inline(always)]
+fn pairable((t, rt, at): (&[Vec3; 3], &Ref, f32), (u, ru, au): (&[Vec3; 3], &Ref, f32)) -> Option<Ref> {
+    let union = Ref { lo: rt.lo.min(ru.lo), hi: rt.hi.max(ru.hi).truncate().extend(2.0) };
+    if at + au < PAIR_RATIO * union.half_area() {
+        return None;
+    }
+    // Nine vertex comparisons in SIMD: vertex `j` of `u` is shared when it
+    // equals some vertex of `t` in all three coordinates.
+    let tv = t.map(|v| v.extend(0.0));
+    let shared: u32 = u
+        .iter()
+        .map(|v| {
+            let q = v.extend(0.0);
+            (q.cmpeq(tv[0]).all() | q.cmpeq(tv[1]).all() | q.cmpeq(tv[2]).all()) as u32
+        })
+        .sum();
+    (shared >= 2).then_some(union)
 }
 
 /// Whether all nine coordinates of `t` are finite, branch-free: `x * 0`
@@ -248,14 +354,16 @@ pub(super) fn build_boxes(boxes: &[Aabb]) -> (PageVec<Node>, Vec<u32>, Aabb) {
         .enumerate()
         .filter(|(_, b)| b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all())
         .map(|(i, b)| Ref::from_box(b, i as u32))
-        .collect();
-    let (tree, prims, bounds) = build_refs::<false>(PageVec::from_vec(refs));
+        .collect::<Vec<_>>();
+    let n = refs.len();
+    let (tree, prims, bounds) = build_refs::<false>(PageVec::from_vec(refs), n);
     (tree.nodes, prims, bounds)
 }
 
 /// `MERGE`: triangles, whose small coherent nodes become leaves at once
-/// (see [`choose_split`]), with the collapse plans.
-fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aabb) {
+/// (see [`choose_split`]), with the collapse plans. `tris`: the number of
+/// triangles (or boxes) the references hold.
+fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>, tris: usize) -> (Tree, Vec<u32>, Aabb) {
     if refs.is_empty() {
         return (Tree::for_refs::<false>(0), Vec::new(), Aabb::EMPTY);
     }
@@ -263,9 +371,9 @@ fn build_refs<const MERGE: bool>(mut refs: PageVec<Ref>) -> (Tree, Vec<u32>, Aab
     let ext = extent(&refs);
     // Written by the leaves as they are made (in parallel, while their
     // references are in cache).
-    let mut prims = vec![0; refs.len()];
+    let mut prims = vec![0; tris];
     let mut out = tree.out();
-    let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, ext, &mut out);
+    let (_, sah) = build_rec::<MERGE>(&mut refs, &mut prims, 0, 0, (ext, tris), &mut out);
     let (used, unused) = (out.used, out.unused);
     // Not shrunk: every caller converts the nodes and drops them.
     tree.finish(used, unused);
@@ -287,10 +395,10 @@ fn node(b: &Box4, offset: usize, meta: u32) -> Node {
     Node::new(lo.truncate().to_array(), hi.truncate().to_array(), offset as u32, meta)
 }
 
-/// Builds the subtree over `refs` (which start at `first` in the global
-/// reference array and have extent `ext`), appending its nodes to `nodes`
+/// Builds the subtree over `refs` (whose `tris` triangles start at `first`
+/// in the leaf order, and which have extent `ext`), appending its nodes to `nodes`
 /// in depth-first order, and writes the input index of each leaf-ordered
-/// reference to `ids` (`refs.len()` of them). Interior offsets are indices
+/// triangle to `ids` (`tris` of them). Interior offsets are indices
 /// into `nodes`. With `MERGE`, also writes the nodes' plans, each once its
 /// children's are made, and returns what the parent's plan needs of the
 /// subtree.
@@ -299,49 +407,57 @@ fn build_rec<const MERGE: bool>(
     ids: &mut [u32],
     first: usize,
     depth: usize,
-    ext: Extent,
+    (ext, tris): (Extent, usize),
     out: &mut Out,
 ) -> (Below, f64) {
     let n = refs.len();
     let me = out.next();
-    out.push(node(&ext.bounds, first, (n as u32) << 2));
-    let (axis, mid, lext, rext) = match choose_split::<MERGE>(refs, &ext, depth) {
+    out.push(node(&ext.bounds, first, (tris as u32) << 2));
+    let (axis, mid, ltris, lext, rext) = match choose_split::<MERGE>(refs, &ext, tris, depth) {
         Split::Leaf => {
-            for (id, r) in ids.iter_mut().zip(refs.iter()) {
-                *id = r.id();
+            let mut k = 0;
+            for r in refs.iter() {
+                ids[k] = r.id();
+                if r.tris() == 2 {
+                    ids[k + 1] = r.id() + 1;
+                }
+                k += r.tris() as usize;
             }
             if !MERGE {
                 return (Below::NONE, 0.0);
             }
             let (plan, below) = Plan::leaf(out.node(me));
             out.set_plan(me, plan);
-            return (below, C_TRI as f64 * n as f64 * node_area(out.node(me)));
+            return (below, C_TRI as f64 * tris as f64 * node_area(out.node(me)));
         }
-        Split::Sah { axis, bin, nb } => {
+        Split::Sah { axis, bin, nb, ltris } => {
             let binner = Binner::new(&ext.cbounds, nb);
             let (mid, l, r) = partition(refs, binner.below(axis, bin));
-            (axis, mid, l, r)
+            (axis, mid, ltris, l, r)
         }
         Split::Subset { left, axis } => {
             let mid = small::reorder(refs, left);
-            (axis, mid, extent(&refs[..mid]), extent(&refs[mid..]))
+            let ltris = count_tris(&refs[..mid]);
+            (axis, mid, ltris, extent(&refs[..mid]), extent(&refs[mid..]))
         }
         Split::Median { axis } => {
             let mid = n / 2;
             refs.select_nth_unstable_by(mid, |a, b| {
                 a.centroid()[axis].total_cmp(&b.centroid()[axis]).then(a.id().cmp(&b.id()))
             });
-            (axis, mid, extent(&refs[..mid]), extent(&refs[mid..]))
+            let ltris = count_tris(&refs[..mid]);
+            (axis, mid, ltris, extent(&refs[..mid]), extent(&refs[mid..]))
         }
     };
     let (left, right) = refs.split_at_mut(mid);
-    let (lids, rids) = ids.split_at_mut(mid);
+    let (lids, rids) = ids.split_at_mut(ltris);
+    let (lext, rext) = ((lext, ltris), (rext, tris - ltris));
     let (second, lb, rb) = if n >= PAR_SPLIT {
         build_children_par::<MERGE>((left, lids), (right, rids), first, depth, (lext, rext), out)
     } else {
         let lb = build_rec::<MERGE>(left, lids, first, depth + 1, lext, out);
         let base = out.next();
-        let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, out);
+        let rb = build_rec::<MERGE>(right, rids, first + ltris, depth + 1, rext, out);
         (base, lb, rb)
     };
     // The box was padded when the node was pushed.
@@ -380,17 +496,18 @@ fn build_children_par<const MERGE: bool>(
     (right, rids): (&mut [Ref], &mut [u32]),
     first: usize,
     depth: usize,
-    (lext, rext): (Extent, Extent),
+    (lext, rext): ((Extent, usize), (Extent, usize)),
     out: &mut Out,
 ) -> (usize, (Below, f64), (Below, f64)) {
     let mid = left.len();
+    let ltris = lext.1;
     if MERGE && depth == 0 {
         let slots = 2 * mid - 1;
         let (mut lo, mut ro) = out.split(slots);
         let second = ro.base;
         let (lb, rb) = rayon::join(
             || build_rec::<MERGE>(left, lids, first, depth + 1, lext, &mut lo),
-            || build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut ro),
+            || build_rec::<MERGE>(right, rids, first + ltris, depth + 1, rext, &mut ro),
         );
         let (l, r) = ((lo.used, lo.unused), (ro.used, ro.unused));
         out.join(slots, l, r);
@@ -408,12 +525,12 @@ fn build_children_par<const MERGE: bool>(
         || {
             if let Ok(mut g) = shared.try_lock() {
                 if g.0.is_some() {
-                    return (build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, g.1), None);
+                    return (build_rec::<MERGE>(right, rids, first + ltris, depth + 1, rext, g.1), None);
                 }
             }
             let mut own = Tree::for_refs::<MERGE>(right.len());
             let mut o = own.out();
-            let rb = build_rec::<MERGE>(right, rids, first + mid, depth + 1, rext, &mut o);
+            let rb = build_rec::<MERGE>(right, rids, first + ltris, depth + 1, rext, &mut o);
             // Below the root's split, so without unused slots.
             let (used, unused) = (o.used, o.unused);
             own.finish(used, unused);
@@ -433,6 +550,11 @@ fn build_children_par<const MERGE: bool>(
         out.set_plan(base + k, p);
     }
     (base, lb, rb)
+}
+
+/// The number of triangles `refs` hold.
+fn count_tris(refs: &[Ref]) -> usize {
+    refs.iter().map(|r| r.tris() as usize).sum()
 }
 
 /// Extent of `refs` (parallel for large slices; min/max merges are exact, so
@@ -476,12 +598,13 @@ fn ceil_log2(n: usize) -> usize {
     (usize::BITS - n.saturating_sub(1).leading_zeros()) as usize
 }
 
-/// Chooses how to split a node of `refs`, or to make it a leaf.
+/// Chooses how to split a node of `refs` (`tris` triangles), or to make it
+/// a leaf.
 ///
-/// With `MERGE` (triangles), a node of at most [`MAX_LEAF`] references whose
-/// boxes' areas add up to at least [`EARLY_LEAF_RATIO`] times its own box's
-/// area is a leaf without a split (see there).
-fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> Split {
+/// With `MERGE` (triangles), a node of at most [`MAX_LEAF`] triangles whose
+/// references' boxes' areas add up to at least [`EARLY_LEAF_RATIO`] times its
+/// own box's area is a leaf without a split (see there).
+fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, tris: usize, depth: usize) -> Split {
     let n = refs.len();
     if n <= 1 {
         return Split::Leaf;
@@ -493,8 +616,9 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
         for (a, r) in areas.iter_mut().zip(refs) {
             *a = Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
         }
-        let sum: f32 = areas[..n].iter().sum();
-        if sum >= EARLY_LEAF_RATIO * ext.bounds.half_area_nonempty() {
+        // A pair counts its box twice: about its two triangles' boxes.
+        let sum: f32 = areas[..n].iter().zip(refs).map(|(a, r)| a * r.tris() as f32).sum();
+        if tris <= MAX_LEAF && sum >= EARLY_LEAF_RATIO * ext.bounds.half_area_nonempty() {
             return Split::Leaf;
         }
     }
@@ -506,18 +630,19 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
     } else {
         2
     };
-    let fallback = if n <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
+    let fallback = if tris <= MAX_LEAF { Split::Leaf } else { Split::Median { axis: largest } };
     // Near the depth bound, median splits (halving) keep the tree shallow.
     if depth + ceil_log2(n) + 1 >= MAX_DEPTH {
         return fallback;
     }
+    let area = ext.bounds.half_area_nonempty();
+    let leaf_cost = C_TRI * tris as f32 * area;
     if MERGE && (3..=MAX_LEAF).contains(&n) {
         // Every split, cheaper than the buckets (see `small`). The axis only
         // labels the node: the triangle tree's traversal orders children by
         // distance.
         let (cost, left) = small::best_subset_split(refs, &areas);
-        let area = ext.bounds.half_area_nonempty();
-        return if C_TRI * n as f32 * area <= C_TRAV * area + C_TRI * cost {
+        return if tris <= MAX_LEAF && leaf_cost <= C_TRAV * area + C_TRI * cost {
             Split::Leaf
         } else {
             Split::Subset { left, axis: largest }
@@ -536,14 +661,11 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, depth: usize) -> 
         _ if n >= ONE_AXIS || elongated(cext, largest) => best_bucket_split::<BINS, 1>(refs, &binner, largest),
         _ => best_bucket_split::<BINS, 3>(refs, &binner, 0),
     };
-    let Some((cost, axis, bin)) = best else { return fallback };
-    let area = ext.bounds.half_area_nonempty();
-    let split_cost = C_TRAV * area + C_TRI * cost;
-    let leaf_cost = C_TRI * n as f32 * area;
-    if n <= MAX_LEAF && leaf_cost <= split_cost {
+    let Some((cost, axis, bin, ltris)) = best else { return fallback };
+    if tris <= MAX_LEAF && leaf_cost <= C_TRAV * area + C_TRI * cost {
         Split::Leaf
     } else {
-        Split::Sah { axis, bin, nb }
+        Split::Sah { axis, bin, nb, ltris: ltris as usize }
     }
 }
 
@@ -653,6 +775,66 @@ mod tests {
                 assert!(same(&l, &extent(&out[..mid])) && same(&r, &extent(&out[mid..])), "n {n}");
             }
         }
+    }
+
+    /// The reference pass pairs the two halves of each quad of a strip,
+    /// greedily from the first triangle, and nothing else: not two faces
+    /// at a right angle, not triangles without a shared edge, not across an
+    /// invalid triangle, and not at all without `pair`.
+    #[test]
+    fn reference_pass_pairs_the_halves_of_quads() {
+        // A strip of unit squares along x, each as two triangles sharing
+        // its diagonal (in two vertex orders).
+        let mut tris: Vec<[Vec3; 3]> = Vec::new();
+        for i in 0..6 {
+            let x = i as f32;
+            let (a, b, c, d) = (
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::new(x + 1.0, 0.0, 0.0),
+                Vec3::new(x + 1.0, 1.0, 0.0),
+                Vec3::new(x, 1.0, 0.0),
+            );
+            tris.push([a, b, c]);
+            tris.push(if i % 2 == 0 { [a, c, d] } else { [d, a, c] });
+        }
+        let refs_of = |tris: &[[Vec3; 3]], first: usize, pair: bool| {
+            let triangle = |i: usize| tris.get(i).copied();
+            let mut slots = vec![Ref::EMPTY; tris.len() - first];
+            let (k, n) = chunk_refs(first, &mut slots, &triangle, pair);
+            slots.truncate(k);
+            (slots, n)
+        };
+        let (refs, n) = refs_of(&tris, 0, true);
+        assert_eq!((refs.len(), n), (6, 12));
+        for (i, r) in refs.iter().enumerate() {
+            assert_eq!((r.id(), r.tris()), (2 * i as u32, 2));
+            assert_eq!(r.lo.truncate(), Vec3::new(i as f32, 0.0, 0.0));
+            assert_eq!(r.hi.truncate(), Vec3::new(i as f32 + 1.0, 1.0, 0.0));
+        }
+        // Starting at the second triangle: it shares only a vertex with the
+        // next square, so it stays single and the squares pair after it.
+        let (refs, n) = refs_of(&tris, 1, true);
+        assert_eq!(n, 11);
+        let want: Vec<(u32, u32)> = [(1, 1)].into_iter().chain((1..6).map(|i| (2 * i, 2))).collect();
+        assert_eq!(refs.iter().map(|r| (r.id(), r.tris())).collect::<Vec<_>>(), want);
+        // Without pairing, one reference per triangle, in order.
+        let (refs, n) = refs_of(&tris, 0, false);
+        assert_eq!((refs.len(), n), (12, 12));
+        assert!(refs.iter().enumerate().all(|(i, r)| (r.id(), r.tris()) == (i as u32, 1)));
+        // An invalid triangle between two halves breaks their pair.
+        let mut broken = tris.clone();
+        broken.insert(1, [Vec3::new(f32::NAN, 0.0, 0.0); 3]);
+        let (refs, n) = refs_of(&broken, 0, true);
+        assert_eq!(n, 12);
+        assert_eq!(refs[..2].iter().map(|r| (r.id(), r.tris())).collect::<Vec<_>>(), [(0, 1), (2, 1)]);
+        // Two faces meeting at a right angle (a shared edge, a mostly
+        // empty union box) and two overlapping triangles without a shared
+        // edge stay single.
+        let (o, x, y, z) = (Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z);
+        let corner = [[o, x, y], [o, x, z]];
+        assert_eq!(refs_of(&corner, 0, true).0.len(), 2);
+        let apart = [[o, x, y], [o + 0.01 * z, x + y, y + 0.01 * z]];
+        assert_eq!(refs_of(&apart, 0, true).0.len(), 2);
     }
 
     /// The branch-free test agrees with nine `is_finite` tests on every

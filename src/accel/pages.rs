@@ -205,6 +205,73 @@ impl<T: Copy> PageVec<T> {
         v
     }
 
+    /// This empty vector (or a fresh one when it has no room for `n`)
+    /// filled chunk by chunk, in parallel: chunk `c` is slots
+    /// `c * chunk ..` (at most `chunk` of the `n`), set to `init`, and
+    /// `f(c, slots)` writes a prefix of them and returns its length; the
+    /// prefixes are then moved together in chunk order. So the contents
+    /// depend on `chunk`, never on the thread count, and each page is
+    /// first touched by the thread that fills it (the moves are the only
+    /// copies, of at most the whole vector, on one thread).
+    pub(crate) fn par_fill_chunks(
+        self,
+        n: usize,
+        chunk: usize,
+        init: T,
+        f: impl Fn(usize, &mut [T]) -> usize + Sync,
+    ) -> PageVec<T>
+    where
+        T: Send + Sync,
+    {
+        use rayon::prelude::*;
+        assert!(self.is_empty() && chunk > 0, "par_fill_chunks on a vector with elements");
+        let mut v = if self.cap >= n { self } else { Self::with_capacity(n) };
+        if v.cap < n {
+            // A large vector without a mapping starts empty on the heap.
+            let mut buf = vec![init; chunk.min(n)];
+            for c in 0..n.div_ceil(chunk) {
+                let slots = &mut buf[..chunk.min(n - c * chunk)];
+                slots.fill(init);
+                let k = f(c, slots);
+                v.extend_from_slice(&slots[..k]);
+            }
+            return v;
+        }
+        let room = v.spare(n);
+        let lens: Vec<usize> = room
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .map(|(c, slots)| {
+                for s in slots.iter_mut() {
+                    s.write(init);
+                }
+                // SAFETY: every slot of the chunk was written just above,
+                // and `MaybeUninit<T>` has the layout of `T`.
+                #[allow(unsafe_code)]
+                let slots = unsafe { &mut *(slots as *mut [std::mem::MaybeUninit<T>] as *mut [T]) };
+                let k = f(c, slots);
+                assert!(k <= slots.len(), "par_fill_chunks: a chunk wrote more than its slots");
+                k
+            })
+            .collect();
+        // SAFETY: `n <= cap`, and every one of the first `n` slots was
+        // written above (the chunks cover `0..n`).
+        #[allow(unsafe_code)]
+        unsafe {
+            v.set_len(n)
+        };
+        let mut end = 0;
+        for (c, &k) in lens.iter().enumerate() {
+            let start = c * chunk;
+            if start != end {
+                v.copy_within(start..start + k, end);
+            }
+            end += k;
+        }
+        v.truncate(end);
+        v
+    }
+
     /// The first `n` slots of an empty vector's buffer (`n <= cap`), to
     /// be written before [`PageVec::set_len`].
     #[allow(unsafe_code)]
@@ -517,6 +584,46 @@ mod tests {
                 assert_eq!(v.len(), n);
                 v.truncate(n / 2);
                 assert_eq!(v.len(), n / 2);
+            }
+        }
+    }
+
+    /// Each chunk's prefix, in chunk order, whatever the chunks write
+    /// (nothing, some, all of their slots), mapped and on the heap, and
+    /// the same for any thread count.
+    #[test]
+    fn chunk_fills_keep_each_prefix_in_order() {
+        for (n, no_map) in [(0, false), (10, false), (MIN_BYTES / 8 + 999, false), (MIN_BYTES / 8 + 999, true)] {
+            let chunk = 1000;
+            // Chunk `c` keeps `c % 4` quarters of its slots, each slot its index.
+            let keep = |c: usize, len: usize| len * (c % 4) / 4 + (c % 5 == 1) as usize;
+            let want: Vec<u64> = (0..n.div_ceil(chunk))
+                .flat_map(|c| {
+                    let len = chunk.min(n - c * chunk);
+                    (0..keep(c, len).min(len)).map(move |k| (c * chunk + k) as u64)
+                })
+                .collect();
+            for threads in [1, 3] {
+                let fill = || {
+                    PageVec::<u64>::with_capacity(0).par_fill_chunks(n, chunk, 7, |c, slots| {
+                        assert!(slots.iter().all(|&x| x == 7), "slots start as `init`");
+                        let k = keep(c, slots.len()).min(slots.len());
+                        for (j, s) in slots[..k].iter_mut().enumerate() {
+                            *s = (c * chunk + j) as u64;
+                        }
+                        k
+                    })
+                };
+                // (`NO_MAP` is per thread: the heap path runs on this one.)
+                NO_MAP.with(|f| f.set(no_map));
+                let v = if no_map {
+                    fill()
+                } else {
+                    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(fill)
+                };
+                NO_MAP.with(|f| f.set(false));
+                assert_eq!(v.is_mapped(), n * 8 >= MIN_BYTES && !no_map, "{n} {no_map}");
+                assert_eq!(&v[..], &want[..], "{n} {no_map} {threads} threads");
             }
         }
     }

@@ -295,6 +295,40 @@ fn build_is_deterministic_across_thread_counts() {
     assert!(a.nodes.len() > a.node_count(), "{} slots, {} nodes", a.nodes.len(), a.node_count());
 }
 
+/// A mesh stored as quads (two consecutive triangles sharing an edge),
+/// above the size from which the builder pairs them (`build::pairable`),
+/// with a non-finite triangle inside a quad: the tree bounds and finds
+/// every valid triangle once, hits as brute force does, and does not
+/// depend on the thread count. (`build::tests` checks the pairing itself.)
+#[test]
+fn paired_quads_build_a_valid_tree() {
+    let (pos, idx) = uv_sphere(96, 48, 1.0);
+    let mut tris: Vec<[Vec3; 3]> = idx.iter().map(|t| t.map(|i| pos[i as usize])).collect();
+    let n = tris.len();
+    assert!(n >= 9000);
+    tris[4001] = [Vec3::splat(f32::INFINITY); 3];
+    let with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| Bvh::build(&tris))
+    };
+    let a = with(1);
+    assert_eq!(a.len(), n - 1);
+    validate(&a, &tris);
+    for threads in [2, 3] {
+        let b = with(threads);
+        assert_eq!(a.prims, b.prims);
+        assert!(a.nodes == b.nodes, "nodes differ with {threads} threads");
+    }
+    let mut rng = Rng(31);
+    for k in 0..2000 {
+        let r = Ray::new(rng.vec(-2.0, 2.0), rng.dir());
+        let t_max = if k % 2 == 0 { f32::INFINITY } else { rng.range(0.0, 3.0) };
+        let want = brute_closest(&tris, &r, t_max);
+        assert_eq!(a.intersect(&r, t_max).map(|h| h.t), want.map(|b| b.0), "ray {k}");
+        assert_eq!(a.occluded(&r, t_max), want.is_some(), "ray {k}");
+    }
+}
+
 /// A hit's exact bits, for bit-for-bit comparisons.
 fn hit_bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32)> {
     h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()))

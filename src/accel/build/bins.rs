@@ -86,7 +86,7 @@ pub(super) fn bin_count(n: usize) -> usize {
     }
 }
 
-/// Bucket boxes and counts on `A` axes: all three (`A == 3`), or only
+/// Bucket boxes and triangle counts on `A` axes: all three (`A == 3`), or only
 /// [`Bins::axis`] (`A == 1`).
 struct Bins<const NB: usize, const A: usize> {
     boxes: [[Box4; NB]; A],
@@ -143,23 +143,24 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
             self.axis
         }
     }
-    /// Adds `r` to bucket `i` of bucket set `slot`.
+    /// Adds `r` (of `w` triangles) to bucket `i` of bucket set `slot`.
     #[inline(always)]
-    fn put(&mut self, slot: usize, i: usize, r: &Ref) {
+    fn put(&mut self, slot: usize, i: usize, r: &Ref, w: u32) {
         let bx = &mut self.boxes[slot][i];
         bx.min = bx.min.min(r.lo);
         bx.max = bx.max.max(r.hi);
-        self.counts[slot][i] += 1;
+        self.counts[slot][i] += w;
     }
     /// Adds `r` to its buckets.
     #[inline(always)]
     fn add_one(&mut self, r: &Ref, binner: &Binner) {
+        let w = r.tris();
         if A == 1 {
-            self.put(0, binner.bin_on::<NB>(self.axis, r), r);
+            self.put(0, binner.bin_on::<NB>(self.axis, r), r, w);
         } else {
             let b = binner.bins::<NB>(r.centroid());
             for (slot, &i) in b.iter().enumerate().take(A) {
-                self.put(slot, i, r);
+                self.put(slot, i, r, w);
             }
         }
     }
@@ -197,8 +198,9 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
 
 /// Best SAH bucket boundary with `NB` buckets on all three axes (`A == 3`)
 /// or on `axis` alone (`A == 1`):
-/// `(area-weighted cost, axis, bin)`, or `None` when no boundary has
-/// references on both sides.
+/// `(area-weighted cost, axis, bin, triangles below it)`, or `None` when no
+/// boundary has references on both sides. The costs count triangles (a
+/// pair of triangles two, see [`super::pairable`]).
 ///
 /// The sweep visits only the occupied buckets, found as the set bits of a
 /// mask: the boundaries between two neighbouring occupied buckets all split
@@ -209,7 +211,7 @@ pub(super) fn best_bucket_split<const NB: usize, const A: usize>(
     refs: &[Ref],
     binner: &Binner,
     axis: usize,
-) -> Option<(f32, usize, usize)> {
+) -> Option<(f32, usize, usize, u32)> {
     // Filled in place (a `Bins` is kilobytes: moving it costs a memcpy).
     let mut storage = std::mem::MaybeUninit::uninit();
     let bins = Bins::<NB, A>::empty_in(&mut storage, axis);
@@ -231,7 +233,7 @@ pub(super) fn best_bucket_split<const NB: usize, const A: usize>(
     } else {
         bins.add(refs, binner);
     }
-    let mut best: Option<(f32, usize, usize)> = None;
+    let mut best: Option<(f32, usize, usize, u32)> = None;
     for slot in 0..A {
         let axis = bins.axis_of(slot);
         if binner.scale[axis] == 0.0 {
@@ -265,7 +267,7 @@ pub(super) fn best_bucket_split<const NB: usize, const A: usize>(
             ln += counts[i];
             let cost = lb.half_area_nonempty() * ln as f32 + right_cost[next];
             if best.is_none_or(|(c, ..)| cost < c) {
-                best = Some((cost, axis, i + 1));
+                best = Some((cost, axis, i + 1, ln));
             }
             i = next;
             m &= m - 1;
@@ -291,17 +293,19 @@ fn occupied_mask<const NB: usize>(counts: &[u32; NB]) -> u32 {
 }
 
 /// [`best_bucket_split`] for two references (8 buckets), without the
-/// buckets: any boundary between them gives the cost `A(first) + A(second)`
-/// (the same on every axis: `+` commutes), so the first axis on which they
-/// fall into different buckets wins, at the boundary above the lower one.
-pub(super) fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize)> {
+/// buckets: any boundary between them gives the cost `A(first) w(first) +
+/// A(second) w(second)` for their triangle counts `w` (the same on every
+/// axis: `+` commutes), so the first axis on which they fall into
+/// different buckets wins, at the boundary above the lower one.
+pub(super) fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usize, usize, u32)> {
     let [a, b] = refs else { unreachable!("two references") };
     let (ba, bb) = (binner.bins::<8>(a.centroid()), binner.bins::<8>(b.centroid()));
     let axis = (0..3).find(|&k| ba[k] != bb[k])?;
     let area = |r: &Ref| Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
     let (lo, hi) = if ba[axis] < bb[axis] { (a, b) } else { (b, a) };
-    // The general sweep's `area × count` with counts of 1 (`x * 1.0 == x`).
-    Some((area(lo) + area(hi), axis, ba[axis].min(bb[axis]) + 1))
+    // The general sweep's `area × count`.
+    let cost = |r: &Ref| area(r) * r.tris() as f32;
+    Some((cost(lo) + cost(hi), axis, ba[axis].min(bb[axis]) + 1, lo.tris()))
 }
 
 #[cfg(test)]

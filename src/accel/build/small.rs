@@ -19,7 +19,8 @@ const _: () = assert!(MAX_LEAF == 4);
 
 /// The cheapest split of `refs` (three or four references) into two
 /// non-empty sides by the SAH: `(cost, left)`, where `cost` is the sum over
-/// both sides of the half-area of the side's box times its count (the
+/// both sides of the half-area of the side's box times its triangle count
+/// (a reference holds one or two, [`Ref::tris`]; the
 /// quantity [`super::bins::best_bucket_split`] minimises) and bit `i` of
 /// `left` is set when `refs[i]` goes to the left side. Ties go to the first
 /// partition in a fixed order, so the choice is deterministic. `single[i]`
@@ -27,6 +28,8 @@ const _: () = assert!(MAX_LEAF == 4);
 /// has already computed.
 pub(super) fn best_subset_split(refs: &[Ref], single: &[f32; MAX_LEAF]) -> (f32, u8) {
     let b = |i: usize| Box4 { min: refs[i].lo, max: refs[i].hi };
+    // Triangle counts (a pair holds two).
+    let w = |i: usize| refs[i].tris() as f32;
     let area = |x: &Box4| x.half_area_nonempty();
     let (b0, b1, b2) = (b(0), b(1), b(2));
     let (u01, u02, u12) = (b0.union(&b1), b0.union(&b2), b1.union(&b2));
@@ -40,22 +43,26 @@ pub(super) fn best_subset_split(refs: &[Ref], single: &[f32; MAX_LEAF]) -> (f32,
         best
     };
     match refs.len() {
-        3 => first_min(&[
-            (single[0] + 2.0 * area(&u12), 0b001),
-            (single[1] + 2.0 * area(&u02), 0b010),
-            (single[2] + 2.0 * area(&u01), 0b100),
-        ]),
+        3 => {
+            let (w0, w1, w2) = (w(0), w(1), w(2));
+            first_min(&[
+                (single[0] * w0 + (w1 + w2) * area(&u12), 0b001),
+                (single[1] * w1 + (w0 + w2) * area(&u02), 0b010),
+                (single[2] * w2 + (w0 + w1) * area(&u01), 0b100),
+            ])
+        }
         4 => {
             let b3 = b(3);
+            let (w0, w1, w2, w3) = (w(0), w(1), w(2), w(3));
             let (u03, u13, u23) = (b0.union(&b3), b1.union(&b3), b2.union(&b3));
             first_min(&[
-                (single[0] + 3.0 * area(&u12.union(&b3)), 0b0001),
-                (single[1] + 3.0 * area(&u02.union(&b3)), 0b0010),
-                (single[2] + 3.0 * area(&u01.union(&b3)), 0b0100),
-                (single[3] + 3.0 * area(&u01.union(&b2)), 0b1000),
-                (2.0 * (area(&u01) + area(&u23)), 0b0011),
-                (2.0 * (area(&u02) + area(&u13)), 0b0101),
-                (2.0 * (area(&u03) + area(&u12)), 0b1001),
+                (single[0] * w0 + (w1 + w2 + w3) * area(&u12.union(&b3)), 0b0001),
+                (single[1] * w1 + (w0 + w2 + w3) * area(&u02.union(&b3)), 0b0010),
+                (single[2] * w2 + (w0 + w1 + w3) * area(&u01.union(&b3)), 0b0100),
+                (single[3] * w3 + (w0 + w1 + w2) * area(&u01.union(&b2)), 0b1000),
+                ((w0 + w1) * area(&u01) + (w2 + w3) * area(&u23), 0b0011),
+                ((w0 + w2) * area(&u02) + (w1 + w3) * area(&u13), 0b0101),
+                ((w0 + w3) * area(&u03) + (w1 + w2) * area(&u12), 0b1001),
             ])
         }
         n => unreachable!("best_subset_split of {n} references"),
