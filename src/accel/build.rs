@@ -1,10 +1,11 @@
 //! Binned-SAH BVH construction.
 //!
 //! Recursive top-down build over an array of primitive references that is
-//! partitioned in place; on large meshes a reference can stand for two
-//! consecutive triangles that share an edge (see [`pairable`]), so meshes
-//! stored as quads or strips are built over half as many references, and the
-//! SAH counts triangles, not references. Each node bins the reference centroids into [`BINS`]
+//! partitioned in place; on large meshes a reference can stand for up to
+//! four consecutive triangles, each sharing an edge with the one before
+//! (see [`grow_group`]), so meshes stored as quads or strips are built over a
+//! half to a quarter as many references, and the SAH counts triangles, not
+//! references. Each node bins the reference centroids into [`BINS`]
 //! buckets (8 or 16 for nodes of at most 8 or 24 references) on all three
 //! axes (only the axis of the largest centroid extent for nodes of at least
 //! [`ONE_AXIS`] references, or elongated along it, see [`ELONGATED`]) and
@@ -119,11 +120,11 @@ impl Box4 {
     }
 }
 
-/// A primitive reference: the box of a triangle, or of two consecutive
-/// triangles (see [`pairable`]), with the (first) triangle's input index
-/// [`encode`]d in `lo.w` and the number of triangles (1.0 or 2.0) in `hi.w`
-/// (normal floats: no denormal slowdowns in the centroid arithmetic).
-/// 32 bytes.
+/// A primitive reference: the box of a triangle, or of up to four
+/// consecutive triangles (see [`grow_group`]), with the (first) triangle's
+/// input index [`encode`]d in `lo.w` and the number of triangles in `hi.w`
+/// ([`Ref::weight`]; normal floats: no denormal slowdowns in the centroid
+/// arithmetic). 32 bytes.
 #[derive(Clone, Copy, Debug)]
 struct Ref {
     lo: Vec4,
@@ -133,12 +134,17 @@ struct Ref {
 impl Ref {
     fn new(t: &[Vec3; 3], id: u32) -> Ref {
         let (min, max) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-        Ref { lo: min.extend(encode(id)), hi: max.extend(1.0) }
+        Ref { lo: min.extend(encode(id)), hi: max.extend(Ref::weight(1)) }
     }
     /// A placeholder (the reference pass's slots before they are written).
-    const EMPTY: Ref = Ref { lo: Vec4::ZERO, hi: Vec4::new(0.0, 0.0, 0.0, 1.0) };
+    const EMPTY: Ref = Ref { lo: Vec4::ZERO, hi: Vec4::new(0.0, 0.0, 0.0, Ref::weight(1)) };
+    /// `hi.w` of a reference of `n` triangles: `n` in the low bits of the
+    /// mantissa of 1.0, a normal float (see [`Ref::tris`]).
+    const fn weight(n: u32) -> f32 {
+        f32::from_bits(0x3f80_0000 | n)
+    }
     fn from_box(b: &Aabb, id: u32) -> Ref {
-        Ref { lo: b.min.extend(encode(id)), hi: b.max.extend(1.0) }
+        Ref { lo: b.min.extend(encode(id)), hi: b.max.extend(Ref::weight(1)) }
     }
     /// The (first) triangle's index.
     #[inline(always)]
@@ -150,14 +156,12 @@ impl Ref {
     fn half_area(&self) -> f32 {
         Box4 { min: self.lo, max: self.hi }.half_area_nonempty()
     }
-    /// The number of triangles, 1 or 2 (`hi.w`).
+    /// The number of triangles, 1 to [`GROUP`] (the low bits of `hi.w`,
+    /// see [`Ref::weight`]: two instructions, where a float-to-integer
+    /// conversion took several more per reference and level).
     #[inline(always)]
     fn tris(&self) -> u32 {
-        if self.hi.w == 2.0 {
-            2
-        } else {
-            1
-        }
+        self.hi.w.to_bits() & 0xff
     }
     /// Twice the box centre, `lo + hi`: the builder bins and partitions on
     /// it and on the bounds of it ([`Extent::cbounds`]). Halving is exact
@@ -224,10 +228,11 @@ enum Split {
 /// `spare` bytes (address space only until written), so that
 /// [`Tree::spare`] can hold what the caller makes next.
 ///
-/// Consecutive triangles that share an edge and overlap ([`pairable`]) are
-/// built over as one reference, which the leaves split again: half as many
-/// references to bin and partition on meshes stored as strips or quads, for
-/// a leaf that the SAH would almost always have made anyway. Inputs of
+/// Runs of up to four consecutive triangles that share edges and overlap
+/// ([`grow_group`]) are built over as one reference, which the leaves split
+/// again: a half to a quarter as many references to bin and partition on
+/// meshes stored as strips or quads, for leaves the SAH would mostly have
+/// made anyway. Inputs of
 /// fewer than [`PAR_SPLIT`] triangles, whose build takes well under a
 /// millisecond, keep one reference per triangle: the finest tree (on the
 /// 36-triangle Cornell box pairing made the render 2.8 % more expensive).
@@ -261,12 +266,13 @@ const REF_CHUNK: usize = 4096;
 /// Two consecutive triangles sharing an edge become one reference when
 /// their boxes' half-areas add up to at least this multiple of their
 /// union's: the two halves of a quad (2.0 for an axis-aligned one), not two
-/// faces meeting at an angle (below 1.0), whose union box is mostly empty.
+/// faces meeting at an angle (below 1.0), whose union box is mostly empty
+/// (see [`grow_group`] for larger groups).
 const PAIR_RATIO: f32 = 1.2;
 
 /// Writes the references of triangles `first..first + slots.len()` into a
-/// prefix of `slots`, with `pair`, pairing greedily from the first
-/// ([`pairable`]); returns `(references, triangles)`, invalid triangles
+/// prefix of `slots`, with `pair`, grouping greedily from the first
+/// ([`grow_group`]); returns `(references, triangles)`, invalid triangles
 /// skipped. Each triangle's box and half-area are computed once.
 fn chunk_refs(
     first: usize,
@@ -275,52 +281,58 @@ fn chunk_refs(
     pair: bool,
 ) -> (usize, usize) {
     let (mut k, mut tris) = (0, 0);
-    // The previous valid triangle while it is unpaired: its vertices,
-    // reference and half-area.
-    let mut prev: Option<([Vec3; 3], Ref, f32)> = None;
+    // The open group: its last triangle's vertices, its reference and the
+    // sum of its triangles' half-areas.
+    let mut open: Option<([Vec3; 3], Ref, f32)> = None;
+    let group_max = if pair { GROUP } else { 1 };
     for i in first..first + slots.len() {
         let Some(t) = triangle(i).filter(finite) else {
-            if let Some((_, r, _)) = prev.take() {
+            if let Some((_, r, _)) = open.take() {
                 slots[k] = r;
-                (k, tris) = (k + 1, tris + 1);
+                (k, tris) = (k + 1, tris + r.tris() as usize);
             }
             continue;
         };
         let r = Ref::new(&t, i as u32);
         let a = r.half_area();
-        let Some((p, pr, pa)) = prev.take() else {
-            prev = Some((t, r, a));
+        let Some((p, g, ga)) = open.take() else {
+            open = Some((t, r, a));
             continue;
         };
-        match pair.then(|| pairable((&p, &pr, pa), (&t, &r, a))).flatten() {
-            Some(both) => {
-                slots[k] = both;
-                (k, tris) = (k + 1, tris + 2);
-            }
+        match (g.tris() < group_max).then(|| grow_group((&p, &g, ga), (&t, &r, a))).flatten() {
+            Some(grown) => open = Some((t, grown, ga + a)),
             None => {
-                slots[k] = pr;
-                (k, tris) = (k + 1, tris + 1);
-                prev = Some((t, r, a));
+                slots[k] = g;
+                (k, tris) = (k + 1, tris + g.tris() as usize);
+                open = Some((t, r, a));
             }
         }
     }
-    if let Some((_, r, _)) = prev {
+    if let Some((_, r, _)) = open {
         slots[k] = r;
-        (k, tris) = (k + 1, tris + 1);
+        (k, tris) = (k + 1, tris + r.tris() as usize);
     }
     (k, tris)
 }
 
-/// The reference over triangles `t` and `u` (consecutive and valid, with
-/// their references and half-areas), if they make one: their boxes'
-/// half-areas add up to at least [`PAIR_RATIO`] times their union's, and
-/// they share an edge (two vertices equal). The pair keeps the first
-/// triangle's index (the smaller: [`encode`] is monotonic, so the
+/// At most this many consecutive triangles make one reference: a leaf's
+/// worth.
+const GROUP: u32 = MAX_LEAF as u32;
+
+/// The group `g` (of half-areas summing to `ga`, its last triangle `t`)
+/// grown by the next triangle `u` (reference `ru`, half-area `au`), if it
+/// may be: `u` shares an edge (two vertices) with `t`, and the triangles'
+/// half-areas add up to at least [`PAIR_RATIO`] times the grown box's for a
+/// pair, [`EARLY_LEAF_RATIO`] times for three or four (the test that makes
+/// a node a leaf without a split: such a group is a leaf the builder would
+/// make anyway, if it brought the triangles together). The group keeps the
+/// first triangle's index (the smallest: [`encode`] is monotonic, so the
 /// minimum of the boxes' `lo` keeps it).
 #[inline(always)]
-fn pairable((t, rt, at): (&[Vec3; 3], &Ref, f32), (u, ru, au): (&[Vec3; 3], &Ref, f32)) -> Option<Ref> {
-    let union = Ref { lo: rt.lo.min(ru.lo), hi: rt.hi.max(ru.hi).truncate().extend(2.0) };
-    if at + au < PAIR_RATIO * union.half_area() {
+fn grow_group((t, g, ga): (&[Vec3; 3], &Ref, f32), (u, ru, au): (&[Vec3; 3], &Ref, f32)) -> Option<Ref> {
+    let grown = Ref { lo: g.lo.min(ru.lo), hi: g.hi.max(ru.hi).truncate().extend(Ref::weight(g.tris() + 1)) };
+    let ratio = if g.tris() >= 2 { EARLY_LEAF_RATIO } else { PAIR_RATIO };
+    if ga + au < ratio * grown.half_area() {
         return None;
     }
     // Nine vertex comparisons in SIMD: vertex `j` of `u` is shared when it
@@ -333,7 +345,7 @@ fn pairable((t, rt, at): (&[Vec3; 3], &Ref, f32), (u, ru, au): (&[Vec3; 3], &Ref
             (q.cmpeq(tv[0]).all() | q.cmpeq(tv[1]).all() | q.cmpeq(tv[2]).all()) as u32
         })
         .sum();
-    (shared >= 2).then_some(union)
+    (shared >= 2).then_some(grown)
 }
 
 /// Whether all nine coordinates of `t` are finite, branch-free: `x * 0`
@@ -417,9 +429,8 @@ fn build_rec<const MERGE: bool>(
         Split::Leaf => {
             let mut k = 0;
             for r in refs.iter() {
-                ids[k] = r.id();
-                if r.tris() == 2 {
-                    ids[k + 1] = r.id() + 1;
+                for j in 0..r.tris() {
+                    ids[k + j as usize] = r.id() + j;
                 }
                 k += r.tris() as usize;
             }
@@ -777,14 +788,15 @@ mod tests {
         }
     }
 
-    /// The reference pass pairs the two halves of each quad of a strip,
-    /// greedily from the first triangle, and nothing else: not two faces
-    /// at a right angle, not triangles without a shared edge, not across an
-    /// invalid triangle, and not at all without `pair`.
+    /// The reference pass groups the triangles of a strip of squares two
+    /// squares at a time, greedily from the first triangle, and nothing
+    /// else: not two faces at a right angle, not triangles without a shared
+    /// edge, not across an invalid triangle, and not at all without `pair`.
     #[test]
     fn reference_pass_pairs_the_halves_of_quads() {
         // A strip of unit squares along x, each as two triangles sharing
-        // its diagonal (in two vertex orders).
+        // its diagonal b-d (in two vertex orders); the second holds the
+        // edge b-c, which the next square's first one shares.
         let mut tris: Vec<[Vec3; 3]> = Vec::new();
         for i in 0..6 {
             let x = i as f32;
@@ -794,8 +806,8 @@ mod tests {
                 Vec3::new(x + 1.0, 1.0, 0.0),
                 Vec3::new(x, 1.0, 0.0),
             );
-            tris.push([a, b, c]);
-            tris.push(if i % 2 == 0 { [a, c, d] } else { [d, a, c] });
+            tris.push([a, b, d]);
+            tris.push(if i % 2 == 0 { [b, c, d] } else { [d, b, c] });
         }
         let refs_of = |tris: &[[Vec3; 3]], first: usize, pair: bool| {
             let triangle = |i: usize| tris.get(i).copied();
@@ -804,19 +816,22 @@ mod tests {
             slots.truncate(k);
             (slots, n)
         };
+        // Groups of two squares (four triangles, the most).
         let (refs, n) = refs_of(&tris, 0, true);
-        assert_eq!((refs.len(), n), (6, 12));
+        assert_eq!((refs.len(), n), (3, 12));
         for (i, r) in refs.iter().enumerate() {
-            assert_eq!((r.id(), r.tris()), (2 * i as u32, 2));
-            assert_eq!(r.lo.truncate(), Vec3::new(i as f32, 0.0, 0.0));
-            assert_eq!(r.hi.truncate(), Vec3::new(i as f32 + 1.0, 1.0, 0.0));
+            assert_eq!((r.id(), r.tris()), (4 * i as u32, 4));
+            assert_eq!(r.lo.truncate(), Vec3::new(2.0 * i as f32, 0.0, 0.0));
+            assert_eq!(r.hi.truncate(), Vec3::new(2.0 * i as f32 + 2.0, 1.0, 0.0));
         }
-        // Starting at the second triangle: it shares only a vertex with the
-        // next square, so it stays single and the squares pair after it.
+        // Starting at the second triangle: with the next square's first
+        // half, its box is twice the two triangles' (not a pair), so it
+        // stays single, the squares group after it, and the last square
+        // is left as a pair.
         let (refs, n) = refs_of(&tris, 1, true);
         assert_eq!(n, 11);
-        let want: Vec<(u32, u32)> = [(1, 1)].into_iter().chain((1..6).map(|i| (2 * i, 2))).collect();
-        assert_eq!(refs.iter().map(|r| (r.id(), r.tris())).collect::<Vec<_>>(), want);
+        let ids: Vec<(u32, u32)> = refs.iter().map(|r| (r.id(), r.tris())).collect();
+        assert_eq!(ids, [(1, 1), (2, 4), (6, 4), (10, 2)]);
         // Without pairing, one reference per triangle, in order.
         let (refs, n) = refs_of(&tris, 0, false);
         assert_eq!((refs.len(), n), (12, 12));

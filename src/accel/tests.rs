@@ -296,7 +296,7 @@ fn build_is_deterministic_across_thread_counts() {
 }
 
 /// A mesh stored as quads (two consecutive triangles sharing an edge),
-/// above the size from which the builder pairs them (`build::pairable`),
+/// above the size from which the builder pairs them (`build::grow_group`),
 /// with a non-finite triangle inside a quad: the tree bounds and finds
 /// every valid triangle once, hits as brute force does, and does not
 /// depend on the thread count. (`build::tests` checks the pairing itself.)

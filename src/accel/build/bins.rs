@@ -200,7 +200,7 @@ impl<const NB: usize, const A: usize> Bins<NB, A> {
 /// or on `axis` alone (`A == 1`):
 /// `(area-weighted cost, axis, bin, triangles below it)`, or `None` when no
 /// boundary has references on both sides. The costs count triangles (a
-/// pair of triangles two, see [`super::pairable`]).
+/// group of triangles its count, see [`super::grow_group`]).
 ///
 /// The sweep visits only the occupied buckets, found as the set bits of a
 /// mask: the boundaries between two neighbouring occupied buckets all split

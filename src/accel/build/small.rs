@@ -100,7 +100,7 @@ mod tests {
         for (i, r) in refs.iter().enumerate() {
             let s = &mut sides[(left >> i & 1) as usize];
             s.0 = s.0.union(&Box4 { min: r.lo, max: r.hi });
-            s.1 += 1.0;
+            s.1 += r.tris() as f32;
         }
         sides[1].1 * sides[1].0.half_area_nonempty() + sides[0].1 * sides[0].0.half_area_nonempty()
     }
@@ -118,7 +118,9 @@ mod tests {
                 .map(|i| {
                     let p = Vec3::new(rng.range(-4.0, 4.0), rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
                     let q = p + Vec3::new(rng.f(), rng.f(), rng.f()) * rng.range(0.0, 3.0);
-                    Ref { lo: p.extend(encode(i as u32)), hi: q.extend(0.0) }
+                    // One to four triangles per reference.
+                    let w = 1 + (rng.next_u64() % 4) as u32;
+                    Ref { lo: p.extend(encode(i as u32)), hi: q.extend(Ref::weight(w)) }
                 })
                 .collect();
             if trial % 7 == 0 {
@@ -142,7 +144,7 @@ mod tests {
     #[test]
     fn reorder_moves_the_left_side_first() {
         let refs: Vec<Ref> = (0..4u32)
-            .map(|i| Ref { lo: Vec3::splat(i as f32).extend(encode(i)), hi: Vec3::splat(9.0).extend(0.0) })
+            .map(|i| Ref { lo: Vec3::splat(i as f32).extend(encode(i)), hi: Vec3::splat(9.0).extend(Ref::weight(1)) })
             .collect();
         for left in 1u8..15 {
             let mut r = refs.clone();
