@@ -39,7 +39,7 @@ use bins::{best_bucket_split, best_pair_split, bin_count, Binner};
 use out::Out;
 pub(super) use out::Tree;
 
-use super::pages::PageVec;
+use super::pages::{fill_vec, ChunkOut, PageVec};
 use super::wide::{Below, Plan};
 use super::{decode, encode, Node, MAX_LEAF, STACK_SIZE};
 use crate::geometry::Aabb;
@@ -136,8 +136,6 @@ impl Ref {
         let (min, max) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
         Ref { lo: min.extend(encode(id)), hi: max.extend(Ref::weight(1)) }
     }
-    /// A placeholder (the reference pass's slots before they are written).
-    const EMPTY: Ref = Ref { lo: Vec4::ZERO, hi: Vec4::new(0.0, 0.0, 0.0, Ref::weight(1)) };
     /// `hi.w` of a reference of `n` triangles: `n` in the low bits of the
     /// mantissa of 1.0, a normal float (see [`Ref::tris`]).
     const fn weight(n: u32) -> f32 {
@@ -241,20 +239,17 @@ pub(super) fn build(
     triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync,
     spare: usize,
 ) -> (Tree, Vec<u32>, Aabb) {
-    let chunk = |c: usize, slots: &mut [Ref]| chunk_refs(c * REF_CHUNK, slots, &triangle, n >= PAR_SPLIT);
+    let chunk = |c: usize, out: &mut ChunkOut<Ref>| chunk_refs(c * REF_CHUNK, out, &triangle, n >= PAR_SPLIT);
     // Small inputs stay on the calling thread (waking the pool costs more).
     if n < PAR_SPLIT {
-        let mut refs = vec![Ref::EMPTY; n];
-        let (k, tris) = chunk(0, &mut refs);
-        refs.truncate(k);
+        let mut tris = 0;
+        let refs = fill_vec(n, |out| tris = chunk(0, out));
         return build_refs::<true>(PageVec::from_vec(refs), tris);
     }
     // Written in place in parallel (in huge pages when large, see `pages`).
     let tris = AtomicUsize::new(0);
-    let refs = PageVec::with_capacity_and_room(n, spare).par_fill_chunks(n, REF_CHUNK, Ref::EMPTY, |c, slots| {
-        let (k, t) = chunk(c, slots);
-        tris.fetch_add(t, Ordering::Relaxed);
-        k
+    let refs = PageVec::with_capacity_and_room(n, spare).par_fill_chunks(n, REF_CHUNK, |c, out| {
+        tris.fetch_add(chunk(c, out), Ordering::Relaxed);
     });
     build_refs::<true>(refs, tris.into_inner())
 }
@@ -270,26 +265,29 @@ const REF_CHUNK: usize = 4096;
 /// (see [`grow_group`] for larger groups).
 const PAIR_RATIO: f32 = 1.2;
 
-/// Writes the references of triangles `first..first + slots.len()` into a
-/// prefix of `slots`, with `pair`, grouping greedily from the first
-/// ([`grow_group`]); returns `(references, triangles)`, invalid triangles
-/// skipped. Each triangle's box and half-area are computed once.
+/// Pushes the references of triangles `first..first + out.room()` into
+/// `out`, with `pair`, grouping greedily from the first ([`grow_group`]);
+/// returns the number of triangles they hold, invalid triangles skipped.
+/// Each triangle's box and half-area are computed once.
 fn chunk_refs(
     first: usize,
-    slots: &mut [Ref],
+    out: &mut ChunkOut<Ref>,
     triangle: &impl Fn(usize) -> Option<[Vec3; 3]>,
     pair: bool,
-) -> (usize, usize) {
-    let (mut k, mut tris) = (0, 0);
+) -> usize {
+    let mut tris = 0;
+    let mut emit = |out: &mut ChunkOut<Ref>, r: Ref| {
+        tris += r.tris() as usize;
+        out.push(r);
+    };
     // The open group: its last triangle's vertices, its reference and the
     // sum of its triangles' half-areas.
     let mut open: Option<([Vec3; 3], Ref, f32)> = None;
     let group_max = if pair { GROUP } else { 1 };
-    for i in first..first + slots.len() {
+    for i in first..first + out.room() {
         let Some(t) = triangle(i).filter(finite) else {
             if let Some((_, r, _)) = open.take() {
-                slots[k] = r;
-                (k, tris) = (k + 1, tris + r.tris() as usize);
+                emit(out, r);
             }
             continue;
         };
@@ -302,17 +300,15 @@ fn chunk_refs(
         match (g.tris() < group_max).then(|| grow_group((&p, &g, ga), (&t, &r, a))).flatten() {
             Some(grown) => open = Some((t, grown, ga + a)),
             None => {
-                slots[k] = g;
-                (k, tris) = (k + 1, tris + g.tris() as usize);
+                emit(out, g);
                 open = Some((t, r, a));
             }
         }
     }
     if let Some((_, r, _)) = open {
-        slots[k] = r;
-        (k, tris) = (k + 1, tris + r.tris() as usize);
+        emit(out, r);
     }
-    (k, tris)
+    tris
 }
 
 /// At most this many consecutive triangles make one reference: a leaf's
@@ -811,10 +807,9 @@ mod tests {
         }
         let refs_of = |tris: &[[Vec3; 3]], first: usize, pair: bool| {
             let triangle = |i: usize| tris.get(i).copied();
-            let mut slots = vec![Ref::EMPTY; tris.len() - first];
-            let (k, n) = chunk_refs(first, &mut slots, &triangle, pair);
-            slots.truncate(k);
-            (slots, n)
+            let mut n = 0;
+            let refs = fill_vec(tris.len() - first, |out| n = chunk_refs(first, out, &triangle, pair));
+            (refs, n)
         };
         // Groups of two squares (four triangles, the most).
         let (refs, n) = refs_of(&tris, 0, true);

@@ -207,18 +207,18 @@ impl<T: Copy> PageVec<T> {
 
     /// This empty vector (or a fresh one when it has no room for `n`)
     /// filled chunk by chunk, in parallel: chunk `c` is slots
-    /// `c * chunk ..` (at most `chunk` of the `n`), set to `init`, and
-    /// `f(c, slots)` writes a prefix of them and returns its length; the
-    /// prefixes are then moved together in chunk order. So the contents
-    /// depend on `chunk`, never on the thread count, and each page is
-    /// first touched by the thread that fills it (the moves are the only
-    /// copies, of at most the whole vector, on one thread).
+    /// `c * chunk ..` (at most `chunk` of the `n`), `f(c, out)` pushes at
+    /// most that many elements into `out`, and the chunks' elements are then
+    /// moved together in chunk order. So the contents depend on `chunk`,
+    /// never on the thread count, each slot is written once before the
+    /// moves, and each page is first touched by the thread that fills it
+    /// (the moves are the only copies, of at most the whole vector, on one
+    /// thread).
     pub(crate) fn par_fill_chunks(
         self,
         n: usize,
         chunk: usize,
-        init: T,
-        f: impl Fn(usize, &mut [T]) -> usize + Sync,
+        f: impl Fn(usize, &mut ChunkOut<T>) + Sync,
     ) -> PageVec<T>
     where
         T: Send + Sync,
@@ -228,12 +228,8 @@ impl<T: Copy> PageVec<T> {
         let mut v = if self.cap >= n { self } else { Self::with_capacity(n) };
         if v.cap < n {
             // A large vector without a mapping starts empty on the heap.
-            let mut buf = vec![init; chunk.min(n)];
             for c in 0..n.div_ceil(chunk) {
-                let slots = &mut buf[..chunk.min(n - c * chunk)];
-                slots.fill(init);
-                let k = f(c, slots);
-                v.extend_from_slice(&slots[..k]);
+                v.extend_from_slice(&fill_vec(chunk.min(n - c * chunk), |out| f(c, out)));
             }
             return v;
         }
@@ -242,33 +238,33 @@ impl<T: Copy> PageVec<T> {
             .par_chunks_mut(chunk)
             .enumerate()
             .map(|(c, slots)| {
-                for s in slots.iter_mut() {
-                    s.write(init);
-                }
-                // SAFETY: every slot of the chunk was written just above,
-                // and `MaybeUninit<T>` has the layout of `T`.
-                #[allow(unsafe_code)]
-                let slots = unsafe { &mut *(slots as *mut [std::mem::MaybeUninit<T>] as *mut [T]) };
-                let k = f(c, slots);
-                assert!(k <= slots.len(), "par_fill_chunks: a chunk wrote more than its slots");
-                k
+                let mut out = ChunkOut { slots, len: 0 };
+                f(c, &mut out);
+                out.len
             })
             .collect();
-        // SAFETY: `n <= cap`, and every one of the first `n` slots was
-        // written above (the chunks cover `0..n`).
-        #[allow(unsafe_code)]
-        unsafe {
-            v.set_len(n)
-        };
+        let base = v.ptr.as_ptr();
         let mut end = 0;
         for (c, &k) in lens.iter().enumerate() {
             let start = c * chunk;
             if start != end {
-                v.copy_within(start..start + k, end);
+                // SAFETY: `start + k <= n <= cap` and `end <= start`, so
+                // both ranges lie in the buffer; the `k` source elements
+                // were written by chunk `c`'s `ChunkOut` (its first `k`
+                // slots); `ptr::copy` allows the ranges to overlap.
+                #[allow(unsafe_code)]
+                unsafe {
+                    std::ptr::copy(base.add(start), base.add(end), k)
+                };
             }
             end += k;
         }
-        v.truncate(end);
+        // SAFETY: `end <= n <= cap`, and the first `end` slots hold the
+        // chunks' elements, moved there just above.
+        #[allow(unsafe_code)]
+        unsafe {
+            v.set_len(end)
+        };
         v
     }
 
@@ -474,6 +470,45 @@ impl<T: Copy> Clone for PageVec<T> {
     }
 }
 
+/// The slots one chunk of [`PageVec::par_fill_chunks`] (or [`fill_vec`])
+/// writes: elements pushed in order, each slot written once, never read
+/// before it is written.
+pub(crate) struct ChunkOut<'a, T> {
+    slots: &'a mut [std::mem::MaybeUninit<T>],
+    len: usize,
+}
+
+impl<T> ChunkOut<'_, T> {
+    /// How many elements the chunk may push.
+    pub(crate) fn room(&self) -> usize {
+        self.slots.len()
+    }
+    /// Appends `x`.
+    ///
+    /// # Panics
+    /// When the chunk already holds [`ChunkOut::room`] elements.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, x: T) {
+        self.slots[self.len].write(x);
+        self.len += 1;
+    }
+}
+
+/// The elements `f` pushes into a [`ChunkOut`] of room `n`.
+pub(crate) fn fill_vec<T>(n: usize, f: impl FnOnce(&mut ChunkOut<T>)) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    let mut out = ChunkOut { slots: &mut v.spare_capacity_mut()[..n], len: 0 };
+    f(&mut out);
+    let len = out.len;
+    // SAFETY: `len <= n <= capacity`, and `out` wrote the first `len`
+    // slots (`push` writes slot `len` before counting it).
+    #[allow(unsafe_code)]
+    unsafe {
+        v.set_len(len)
+    };
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -605,13 +640,10 @@ mod tests {
                 .collect();
             for threads in [1, 3] {
                 let fill = || {
-                    PageVec::<u64>::with_capacity(0).par_fill_chunks(n, chunk, 7, |c, slots| {
-                        assert!(slots.iter().all(|&x| x == 7), "slots start as `init`");
-                        let k = keep(c, slots.len()).min(slots.len());
-                        for (j, s) in slots[..k].iter_mut().enumerate() {
-                            *s = (c * chunk + j) as u64;
+                    PageVec::<u64>::with_capacity(0).par_fill_chunks(n, chunk, |c, out| {
+                        for j in 0..keep(c, out.room()).min(out.room()) {
+                            out.push((c * chunk + j) as u64);
                         }
-                        k
                     })
                 };
                 // (`NO_MAP` is per thread: the heap path runs on this one.)
