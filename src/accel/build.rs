@@ -239,22 +239,22 @@ pub(super) fn build(
     triangle: impl Fn(usize) -> Option<[Vec3; 3]> + Sync,
     spare: usize,
 ) -> (Tree, Vec<u32>, Aabb) {
-    let chunk = |c: usize, out: &mut ChunkOut<Ref>| chunk_refs(c * REF_CHUNK, out, &triangle, n >= PAR_SPLIT);
-    // Small inputs stay on the calling thread (waking the pool costs more).
+    // Small inputs stay on the calling thread (waking the pool costs more),
+    // ungrouped.
     if n < PAR_SPLIT {
         let mut tris = 0;
-        let refs = fill_vec(n, |out| tris = chunk(0, out));
+        let refs = fill_vec(n, |out| tris = chunk_refs(0, out, &triangle, false));
         return build_refs::<true>(PageVec::from_vec(refs), tris);
     }
     // Written in place in parallel (in huge pages when large, see `pages`).
     let tris = AtomicUsize::new(0);
     let refs = PageVec::with_capacity_and_room(n, spare).par_fill_chunks(n, REF_CHUNK, |c, out| {
-        tris.fetch_add(chunk(c, out), Ordering::Relaxed);
+        tris.fetch_add(chunk_refs(c * REF_CHUNK, out, &triangle, true), Ordering::Relaxed);
     });
     build_refs::<true>(refs, tris.into_inner())
 }
 
-/// Triangles per chunk of the reference pass: pairs never straddle two
+/// Triangles per chunk of the reference pass: groups never straddle two
 /// chunks, so the references do not depend on the thread count.
 const REF_CHUNK: usize = 4096;
 
@@ -621,9 +621,10 @@ fn choose_split<const MERGE: bool>(refs: &[Ref], ext: &Extent, tris: usize, dept
     if MERGE && n <= MAX_LEAF {
         // (References and the nodes over them are never empty boxes.)
         for (a, r) in areas.iter_mut().zip(refs) {
-            *a = Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
+            *a = r.half_area();
         }
-        // A pair counts its box twice: about its two triangles' boxes.
+        // A group counts its box once per triangle: about its triangles'
+        // own boxes.
         let sum: f32 = areas[..n].iter().zip(refs).map(|(a, r)| a * r.tris() as f32).sum();
         if tris <= MAX_LEAF && sum >= EARLY_LEAF_RATIO * ext.bounds.half_area_nonempty() {
             return Split::Leaf;

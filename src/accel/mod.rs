@@ -322,6 +322,15 @@ fn pack<B: tri4::Block + Send + Sync>(
     (wide, root_leaf, packer.finish(prims, set, ahead, std::mem::take(&mut tree.spare)))
 }
 
+/// Bytes of the arrays a traversal reads: the wide nodes and the leaves in
+/// either layout (blocks, or index blocks and their positions).
+fn traversal_bytes(wide: &[wide::WideNode], l: &Leaves) -> usize {
+    std::mem::size_of_val(wide)
+        + l.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
+        + l.iblocks.len() * std::mem::size_of::<tri4::IndexBlock>()
+        + l.positions.len() * std::mem::size_of::<f32>()
+}
+
 /// Bytes the leaf blocks of `n` triangles can take at most (a leaf opens at
 /// most one block, and there are at most `n` leaves), reserved in the
 /// builder's reference mapping so the blocks reuse its faulted-in pages
@@ -419,11 +428,7 @@ impl Bvh {
         let tris = prims.iter().map(|&i| triangle(i as usize).expect("a valid triangle")).collect();
         #[cfg(not(test))]
         let _ = triangle;
-        let prefetch = wide.len() * std::mem::size_of::<wide::WideNode>()
-            + leaves.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
-            + leaves.iblocks.len() * std::mem::size_of::<tri4::IndexBlock>()
-            + leaves.positions.len() * std::mem::size_of::<f32>()
-            >= PREFETCH_BYTES;
+        let prefetch = traversal_bytes(&wide, &leaves) >= PREFETCH_BYTES;
         Bvh {
             sah: tree.sah,
             binary_nodes: tree.count,
@@ -781,11 +786,7 @@ impl Bvh {
     /// triangles' indices too), and in the [`LeafLayout::Indexed`] layout
     /// its copy of the positions.
     pub fn memory_bytes(&self) -> usize {
-        let l = &self.leaves;
-        self.wide.len() * std::mem::size_of::<wide::WideNode>()
-            + l.blocks.len() * std::mem::size_of::<tri4::TriBlock>()
-            + l.iblocks.len() * std::mem::size_of::<tri4::IndexBlock>()
-            + l.positions.len() * std::mem::size_of::<f32>()
+        traversal_bytes(&self.wide, &self.leaves)
     }
 
     /// Number of triangles stored (input triangles minus skipped non-finite ones).

@@ -299,7 +299,9 @@ fn build_is_deterministic_across_thread_counts() {
 /// above the size from which the builder pairs them (`build::grow_group`),
 /// with a non-finite triangle inside a quad: the tree bounds and finds
 /// every valid triangle once, hits as brute force does, and does not
-/// depend on the thread count. (`build::tests` checks the pairing itself.)
+/// depend on the thread count. Groups do form: the same triangles with a
+/// non-finite one after each (which no group spans) give a tree of more
+/// nodes. (`build::tests` checks the grouping itself.)
 #[test]
 fn paired_quads_build_a_valid_tree() {
     let (pos, idx) = uv_sphere(96, 48, 1.0);
@@ -314,6 +316,10 @@ fn paired_quads_build_a_valid_tree() {
     let a = with(1);
     assert_eq!(a.len(), n - 1);
     validate(&a, &tris);
+    let apart: Vec<[Vec3; 3]> = tris.iter().flat_map(|t| [*t, [Vec3::splat(f32::NAN); 3]]).collect();
+    let ungrouped = Bvh::build(&apart);
+    assert_eq!(ungrouped.len(), n - 1);
+    assert!(a.node_count() < ungrouped.node_count(), "{} against {} nodes", a.node_count(), ungrouped.node_count());
     for threads in [2, 3] {
         let b = with(threads);
         assert_eq!(a.prims, b.prims);

@@ -301,10 +301,9 @@ pub(super) fn best_pair_split(refs: &[Ref], binner: &Binner) -> Option<(f32, usi
     let [a, b] = refs else { unreachable!("two references") };
     let (ba, bb) = (binner.bins::<8>(a.centroid()), binner.bins::<8>(b.centroid()));
     let axis = (0..3).find(|&k| ba[k] != bb[k])?;
-    let area = |r: &Ref| Box4 { min: r.lo, max: r.hi }.half_area_nonempty();
     let (lo, hi) = if ba[axis] < bb[axis] { (a, b) } else { (b, a) };
     // The general sweep's `area × count`.
-    let cost = |r: &Ref| area(r) * r.tris() as f32;
+    let cost = |r: &Ref| r.half_area() * r.tris() as f32;
     Some((cost(lo) + cost(hi), axis, ba[axis].min(bb[axis]) + 1, lo.tris()))
 }
 

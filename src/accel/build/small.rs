@@ -20,7 +20,7 @@ const _: () = assert!(MAX_LEAF == 4);
 /// The cheapest split of `refs` (three or four references) into two
 /// non-empty sides by the SAH: `(cost, left)`, where `cost` is the sum over
 /// both sides of the half-area of the side's box times its triangle count
-/// (a reference holds one or two, [`Ref::tris`]; the
+/// (a reference holds one to four, [`Ref::tris`]; the
 /// quantity [`super::bins::best_bucket_split`] minimises) and bit `i` of
 /// `left` is set when `refs[i]` goes to the left side. Ties go to the first
 /// partition in a fixed order, so the choice is deterministic. `single[i]`
@@ -28,7 +28,7 @@ const _: () = assert!(MAX_LEAF == 4);
 /// has already computed.
 pub(super) fn best_subset_split(refs: &[Ref], single: &[f32; MAX_LEAF]) -> (f32, u8) {
     let b = |i: usize| Box4 { min: refs[i].lo, max: refs[i].hi };
-    // Triangle counts (a pair holds two).
+    // Triangle counts (a group holds up to four).
     let w = |i: usize| refs[i].tris() as f32;
     let area = |x: &Box4| x.half_area_nonempty();
     let (b0, b1, b2) = (b(0), b(1), b(2));
